@@ -185,3 +185,32 @@ def test_bad_inputs_are_refused_with_their_values() -> None:
         law.force(float("nan"))
     with pytest.raises(TransferError, match="unloading_exponent"):
         TennisBallParams(unloading_exponent=0.8)
+
+
+@pytest.mark.parametrize("creep", [True, False])
+def test_force_path_gives_the_forces_and_memory_of_one_call_per_row_to_the_bit(creep: bool) -> None:
+    # A path through every branch: loading on the skeleton past the stiffening, unloading, reloading
+    # past the reversal, small reversals inside a loop, a full release (memory wiped) and a new contact.
+    rng = np.random.default_rng(3)
+    legs = [np.linspace(-0.002, 0.058, 60), np.linspace(0.058, 0.02, 25), np.linspace(0.02, 0.06, 30),
+            0.04 + 0.002 * rng.standard_normal(40), np.linspace(0.04, -0.001, 20), np.linspace(-0.001, 0.01, 12)]
+    path = [float(d) for d in np.concatenate(legs)]
+    params = TennisBallParams() if creep else TennisBallParams().without_creep()
+    one_by_one, batched = TennisBallLaw(params), TennisBallLaw(params)
+    # Both start from a loaded, partly crept ball.
+    assert batched.force_path([0.01, 0.03], 50.0) == [one_by_one.force(0.01, 50.0), one_by_one.force(0.03, 50.0)]
+    expected = [one_by_one.force(d, 0.012) for d in path]
+    assert batched.force_path(path, 0.012) == expected
+    assert batched.state() == one_by_one.state()
+    assert batched.state().branch is one_by_one.state().branch
+
+
+def test_force_path_refuses_a_non_finite_compression_and_keeps_the_memory() -> None:
+    law = TennisBallLaw()
+    law.force(0.01, 1.0)
+    before = law.state()
+    with pytest.raises(TransferError, match=r"finite compression.*call 1"):
+        law.force_path([0.012, float("nan")], 0.012)
+    assert law.state() == before
+    with pytest.raises(TransferError, match="lab_dt_s"):
+        law.force_path([0.01], -1.0)

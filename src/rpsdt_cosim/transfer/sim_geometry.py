@@ -3,7 +3,8 @@
 Built with python-fcl from the scenario's body shapes (simulation scale). The signed distance is FCL's
 exact separation distance while the bodies are apart, and minus FCL's penetration depth once they overlap
 (FCL's own signed-distance mode carries a GJK tolerance of up to ~0.1 mm on these shapes, too coarse to
-time a contact onset).
+time a contact onset). Two separated boxes whose distance a face of one certifies (a plate over a base
+plate) are measured in closed form instead, for all rows of a motion at once (:mod:`.box_distance`).
 
 A compliant ball squeezed between two plates (``tennis_ball``) is modelled as its base plate plus a
 standoff of one diameter: the gap is the plate-to-plate distance minus the diameter, so the compression
@@ -21,6 +22,7 @@ import numpy as np
 
 from rpsdt_cosim.errors import ScenarioError
 from rpsdt_cosim.spatial import Pose, PoseBatch
+from rpsdt_cosim.transfer.box_distance import BoxGap, separated_box_distance
 
 if TYPE_CHECKING:
     from rpsdt_cosim.transfer.specimen.geometry import Part
@@ -79,6 +81,12 @@ class BodyGeometry:
             geometry_offset = geometry_offset @ Pose([0.0, 0.0, -BALL_BASE_THICKNESS_M / 2.0])
         self._shape_pose = geometry_offset
         self.obj = fcl.CollisionObject(fcl_geometry(shape, dimensions_m), fcl.Transform())
+        #: Half edges (m) of the collision box, for the closed-form distance of two boxes; None if no box.
+        self.box_half_m: np.ndarray | None = None
+        if shape == "tennis_ball":
+            self.box_half_m = 0.5 * np.array([BALL_BASE_SIZE_M, BALL_BASE_SIZE_M, BALL_BASE_THICKNESS_M])
+        elif shape in ("box", "plate"):
+            self.box_half_m = 0.5 * np.array([float(d) for d in dimensions_m])
         self.bounding_radius_m = _bounding_radius(shape, dimensions_m, geometry_offset)
 
     def place(self, pose_body: Pose) -> fcl.CollisionObject:
@@ -118,10 +126,26 @@ class Proximity:
     point_m: np.ndarray
 
 
+def _box_gaps(a: BodyGeometry, shape_a: PoseBatch, b: BodyGeometry, shape_b: PoseBatch) -> BoxGap | None:
+    """The closed-form distance of two boxes at every row (collision-shape poses), or None if not boxes."""
+    if a.box_half_m is None or b.box_half_m is None:
+        return None
+    return separated_box_distance(shape_a.rotation, shape_a.position_m, a.box_half_m,
+                                  shape_b.rotation, shape_b.position_m, b.box_half_m)
+
+
 def proximity(a: BodyGeometry, pose_a: Pose, b: BodyGeometry, pose_b: Pose) -> Proximity:
-    """Gap, normal and witness midpoint of two bodies, standoffs of compliant parts included."""
-    oa, ob = a.place(pose_a), b.place(pose_b)
+    """Gap, normal and witness midpoint of two bodies, standoffs of compliant parts included.
+
+    Two separated boxes a face of one of them certifies are measured in closed form
+    (:mod:`.box_distance`, as :func:`proximity_path` does); everything else by FCL.
+    """
     standoff = a.standoff_m + b.standoff_m
+    boxes = _box_gaps(a, a.shape_poses(PoseBatch.repeat(pose_a, 1)), b, b.shape_poses(PoseBatch.repeat(pose_b, 1)))
+    if boxes is not None and bool(boxes.certified[0]):
+        return Proximity(float(boxes.distance_m[0]) - standoff, boxes.normal[0],
+                         0.5 * (boxes.point_a_m[0] + boxes.point_b_m[0]))
+    oa, ob = a.place(pose_a), b.place(pose_b)
     result = fcl.DistanceResult()
     dist = fcl.distance(oa, ob, fcl.DistanceRequest(enable_nearest_points=True), result)
     if dist > 0.0:
@@ -166,6 +190,10 @@ def proximity_path(a: BodyGeometry, poses_a: PoseBatch, b: BodyGeometry, poses_b
         raise ValueError(f"proximity_path needs as many poses of A as of B, got {len(poses_a)} and {m}")
     shape_a, shape_b = a.shape_poses(poses_a), b.shape_poses(poses_b)
     standoff, radius = a.standoff_m + b.standoff_m, b.bounding_radius_m
+    boxes = _box_gaps(a, shape_a, b, shape_b)
+    if boxes is not None and bool(boxes.certified.all()):  # the drop test's plate over the ball's base
+        return ProximityPath(boxes.distance_m - standoff, boxes.normal, 0.5 * (boxes.point_a_m + boxes.point_b_m),
+                             np.ones(m, dtype=bool))
     open_distance = standoff + _OPEN_MARGIN_M  # an FCL distance above this: no contact, a bound may skip
     # Python lists per row, arrays once at the end: a numpy row assignment costs as much as the query.
     dist: list[float] = [0.0] * m
@@ -241,7 +269,12 @@ def proximity_path(a: BodyGeometry, poses_a: PoseBatch, b: BodyGeometry, poses_b
     point = 0.5 * (pa + pb)
     for k, prox in overlaps.items():
         gap[k], normal[k], point[k] = prox.gap_m, prox.normal, prox.point_m
-    return ProximityPath(gap, normal, point, np.array(exact))
+    measured = np.array(exact)
+    if boxes is not None:  # rows the closed form certified: its values, as proximity() gives them
+        ok = boxes.certified
+        gap[ok], normal[ok] = boxes.distance_m[ok] - standoff, boxes.normal[ok]
+        point[ok], measured[ok] = 0.5 * (boxes.point_a_m[ok] + boxes.point_b_m[ok]), True
+    return ProximityPath(gap, normal, point, measured)
 
 
 def signed_distance(a: BodyGeometry, pose_a: Pose, b: BodyGeometry, pose_b: Pose) -> float:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from rpsdt_cosim.errors import TransferError
@@ -22,6 +22,9 @@ class TennisBallNormalLaw:
 
     def force(self, delta_m: float, lab_dt_s: float = 0.0) -> float:
         return self.law.force(delta_m, lab_dt_s)
+
+    def force_path(self, deltas_m: Sequence[float], lab_dt_s: float = 0.0) -> list[float]:
+        return self.law.force_path(deltas_m, lab_dt_s)
 
     def peek(self, delta_m: float) -> float:
         return self.law.peek(delta_m)

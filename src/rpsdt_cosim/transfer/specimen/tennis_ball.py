@@ -65,6 +65,7 @@ damped successive contacts of the RPsDT drop test.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from enum import IntEnum
 from typing import Any
@@ -227,6 +228,86 @@ class TennisBallLaw:
         _, f = self._advance(self._state, delta_m, lab_dt_s)
         return self._with_viscous(f, delta_rate_mps) if include_viscous else f
 
+    def force_path(self, deltas_m: Sequence[float], lab_dt_s: float = 0.0) -> list[float]:
+        """:meth:`force` at each compression in turn, ``lab_dt_s`` apart: the same forces, to the bit.
+
+        The emulator loads the ball once per 12 ms cycle, 251 times a pseudostep. This is the same
+        arithmetic as :meth:`_advance` in the same order, held in local floats instead of a new frozen
+        state per call (which cost half of each call); the state is built once, at the end.
+        """
+        if not (lab_dt_s >= 0.0 and math.isfinite(lab_dt_s)):
+            raise TransferError(f"tennis ball needs lab_dt_s >= 0, got lab_dt_s={lab_dt_s}")
+        p, s = self.params, self._state
+        k1, knee, d_lin, k3, q = (p.k_linear_n_per_m, p.knee_m, p.linear_limit_m, p.k_stiffening_n_per_m3,
+                                  p.unloading_exponent)
+        k_knee = (p.k_initial_n_per_m - p.k_linear_n_per_m) * p.knee_m
+        exp, isfinite = math.exp, math.isfinite
+
+        def skeleton(d: float) -> float:  # skeleton_force_n, term for term
+            if d <= 0.0:
+                return 0.0
+            f = k1 * d + k_knee * (1.0 - exp(-d / knee))
+            excess = d - d_lin
+            if excess > 0.0:
+                f += k3 * excess * excess * excess
+            return f
+
+        creeping = lab_dt_s != 0.0 and bool(p.creep)
+        phi_inf = [u.phi_inf for u in p.creep]
+        decay = [exp(-lab_dt_s / u.tau_s) for u in p.creep]
+        decay_recovery = [exp(-lab_dt_s / u.tau_recovery_s) for u in p.creep]
+        units = range(len(p.creep))
+        f_ref = p.creep_reference_force_n
+        skel_, unl_, rel_ = int(Branch.SKELETON), int(Branch.UNLOADING), int(Branch.RELOADING)
+        branch, d_prev, f_prev = int(s.branch), s.delta_m, s.force_ri_n
+        rev_d, rev_f, anc_d, anc_f = s.reversal_delta_m, s.reversal_force_n, s.anchor_delta_m, s.anchor_force_n
+        phi, lab_time = list(s.creep_phi), s.lab_time_s
+        at_anc, f_anc, at_rev, f_rev = math.nan, 0.0, math.nan, 0.0  # nan: nothing cached yet
+        softening = 1.0 + _creep_sum(phi)
+        out: list[float] = []
+        for d in deltas_m:
+            if not isfinite(d):
+                raise TransferError(f"tennis ball needs a finite compression, got delta_m={d} (call {len(out)} "
+                                    "of a path)")
+            if d <= 0.0:  # out of contact: the memory is wiped
+                branch, f, rev_d, rev_f, anc_d, anc_f = skel_, 0.0, 0.0, 0.0, 0.0, 0.0
+            else:
+                if d < d_prev and branch != unl_:
+                    if branch == skel_:
+                        rev_d, rev_f = d_prev, f_prev
+                    branch, anc_d, anc_f = unl_, d_prev, f_prev
+                elif d > d_prev and branch == unl_:
+                    branch, anc_d, anc_f = rel_, d_prev, f_prev
+                if branch == rel_ and d >= rev_d:
+                    branch = skel_
+                if branch == skel_:
+                    f = skeleton(d)
+                else:
+                    if anc_d != at_anc:  # the skeleton at the curve's start, computed once per curve
+                        at_anc, f_anc = anc_d, skeleton(anc_d)
+                    if branch == unl_:
+                        f = anc_f * (skeleton(d) / f_anc) ** q if f_anc > 0.0 else 0.0
+                    else:
+                        if rev_d != at_rev:
+                            at_rev, f_rev = rev_d, skeleton(rev_d)
+                        w = (skeleton(d) - f_anc) / (f_rev - f_anc) if f_rev > f_anc else 1.0
+                        f = anc_f + (rev_f - anc_f) * w
+            if creeping:
+                w, total = f / (f + f_ref), 0.0
+                for i in units:
+                    x, target = phi[i], phi_inf[i] * w
+                    x = target + (x - target) * (decay[i] if target > x else decay_recovery[i])
+                    phi[i] = x
+                    total += x
+                softening = 1.0 + total
+            out.append(f / softening)
+            d_prev, f_prev = d, f
+            lab_time += lab_dt_s
+        if out:
+            self._state = TennisBallState(Branch(branch), d_prev, f_prev, rev_d, rev_f, anc_d, anc_f, tuple(phi),
+                                          lab_time)
+        return out
+
     def state(self) -> TennisBallState:
         """The ball's memory (immutable; give it back to :meth:`restore`)."""
         return self._state
@@ -276,7 +357,7 @@ class TennisBallLaw:
         branch, f_ri, rev_d, rev_f, anc_d, anc_f = self._hysteresis(s, delta_m)
         phi = self._creep(s.creep_phi, f_ri, lab_dt_s)
         new = TennisBallState(branch, delta_m, f_ri, rev_d, rev_f, anc_d, anc_f, phi, s.lab_time_s + lab_dt_s)
-        return new, f_ri / (1.0 + math.fsum(phi))
+        return new, f_ri / (1.0 + _creep_sum(phi))
 
     def _hysteresis(self, s: TennisBallState, d: float) -> tuple[Branch, float, float, float, float, float]:
         """New ``(branch, F, d_r, F_r, d_anchor, F_anchor)`` after moving from ``s.delta_m`` to ``d``."""
@@ -314,6 +395,14 @@ class TennisBallLaw:
             tau = unit.tau_s if target > x else unit.tau_recovery_s  # recovery is slow
             out.append(target + (x - target) * math.exp(-dt / tau))  # exact for a constant target
         return tuple(out)
+
+
+def _creep_sum(phi: Sequence[float]) -> float:
+    """Sum of the creep coefficients in order from 0.0: the one sum both force paths use, to the bit."""
+    total = 0.0
+    for x in phi:
+        total += x
+    return total
 
 
 def restitution_coefficient(params: TennisBallParams | None = None, impact_speed_mps: float = 7.06,
