@@ -53,6 +53,11 @@ class BodyPoseReader:
             self._pos_indices = [roles.role_index(r) if r else -1 for r in self._pos]
             self._offset_m = [float(v) for v in body.frame_offset.position_m]
 
+    @property
+    def rotation(self) -> np.ndarray:
+        """The body frame's fixed rotation in the simulation frame (that of a ``translation_only`` body)."""
+        return self.body.fixed_pose.rotation if self.sub is None else self.body.frame_offset.rotation
+
     def pose(self) -> Pose:
         """The body frame in the simulation frame, from the last values the substructure read."""
         if self.sub is None:

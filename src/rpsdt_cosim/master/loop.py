@@ -33,6 +33,7 @@ from rpsdt_cosim.transfer.protocol import DaqReading, TransferSystem, TrialDeman
 
 FREE, NEAR, CONTACT = "free", "near_contact", "contact"
 NS_PER_TICK = 1  # ticks are nanoseconds (scenario.model.TICK_S)
+Point = tuple[float, float, float]
 #: A bound on the gap must clear the near-contact band by this much (m) before the geometry query is
 #: skipped: well above FCL's distance tolerance, so a skipped query could never have found contact.
 GAP_BOUND_MARGIN_M = 1e-5
@@ -76,6 +77,9 @@ def _wrench_roles(wrench: Wrench) -> dict[str, float]:
 class Master:
     """Couples the scenario's substructures to a transfer system and runs the loop to the stop time."""
 
+    #: Take fixed free steps in the tight loop of ``_coast`` where it applies; False: every step regular.
+    coasting: bool = True
+
     def __init__(
         self,
         scenario: Scenario,
@@ -114,6 +118,10 @@ class Master:
         # every step (what a rotation moves depends on the shape's extent).
         self._bound_ok = self._body_a.translation_only and self._body_b.translation_only
         self._query: tuple[float, tuple[float, float, float], tuple[float, float, float]] | None = None
+        # The exact query of such bodies from their origins alone, where the gap function offers it.
+        translating = getattr(gap, "translating", None) if self._bound_ok else None
+        self._gap_from_origins: Callable[[Point, Point], float] | None = (
+            translating(self._body_a.rotation, self._body_b.rotation) if translating is not None else None)
         self._skip_above_m = scenario.steps.near_contact_m + GAP_BOUND_MARGIN_M
         self.adaptive: FreeStepController | None = None
         self._saver: StateSaver | None = None
@@ -167,6 +175,11 @@ class Master:
                 - math.sqrt((dx - bx) ** 2 + (dy - by) ** 2 + (dz - bz) ** 2)
             if bound > self._skip_above_m:
                 return bound, False
+        if self._gap_from_origins is not None:
+            origin_a, origin_b = self._body_a.origin_m(), self._body_b.origin_m()
+            gap = self._gap_from_origins(origin_a, origin_b)
+            self._query = (gap, origin_a, origin_b)
+            return gap, True
         gap = float(self.gap(self._body_a.pose(), self._body_b.pose()))
         if self._bound_ok:
             self._query = (gap, self._body_a.origin_m(), self._body_b.origin_m())
@@ -282,6 +295,51 @@ class Master:
             sub.refresh()
         return early
 
+    def _coast(self, progress_every: int) -> bool:
+        """Fixed free steps of h_s in one tight loop while only stepping happens; True if it took any.
+
+        A step coasts when the regular pass would do nothing else with it: the last measured gap, less how
+        far the (translating) bodies moved since, still clears the near-contact band, and no record,
+        progress report or the stop time falls on it; those steps are left to the regular pass. The
+        flags, time arithmetic and counters are the regular pass's, so the run is the same to the bit.
+        """
+        st, sc, query = self.state, self.sc, self._query
+        if query is None:
+            return False
+        h_s = sc.steps.h_s_ticks
+        n = min((sc.stop_ticks - st.ticks) // h_s - 1, sc.record_every - 1 - self._steps_since_record)
+        if self.progress is not None:
+            n = min(n, progress_every - 1 - st.n_steps % progress_every)
+        if n <= 0:
+            return False
+        self._set_contact_flags(False)
+        g_q, (ax, ay, az), (bx, by, bz) = query
+        clear, sqrt = self._skip_above_m, math.sqrt
+        origin_a, origin_b = self._body_a.origin_m, self._body_b.origin_m
+        steppers = [sub.step for sub in self._sub_list]
+        readers = [sub.refresh for sub in self._sub_list]
+        h = ticks_to_seconds(h_s)
+        ticks, bound = st.ticks, st.gap_m
+        for taken in range(1, n + 1):
+            t = ticks_to_seconds(ticks)
+            for step in steppers:
+                step(t, h)
+            for read in readers:
+                read()
+            ticks += h_s
+            (cx, cy, cz), (dx, dy, dz) = origin_a(), origin_b()
+            bound = g_q - sqrt((cx - ax) ** 2 + (cy - ay) ** 2 + (cz - az) ** 2) \
+                - sqrt((dx - bx) ** 2 + (dy - by) ** 2 + (dz - bz) ** 2)
+            if bound <= clear:  # this step's gap must be measured: finish it as the regular pass does
+                st.ticks, st.n_steps = ticks, st.n_steps + taken
+                self._steps_since_record += taken - 1
+                st.gap_m, _ = self._measure_gap(exact=True)
+                self._record(force=self._classify(st.gap_m) != FREE)
+                return True
+        st.ticks, st.n_steps, st.gap_m = ticks, st.n_steps + n, bound
+        self._steps_since_record += n
+        return True
+
     def _try_long_step(self, step: int) -> bool:
         """A long free step from a saved state; False (and everything rolled back) if the gap closed."""
         assert self._saver is not None and self.adaptive is not None
@@ -309,6 +367,8 @@ class Master:
             self._record(force=True)
         progress_every = 2000
         h_s = sc.steps.h_s_ticks
+        # Fixed free steps coast (see _coast) where the gap bound applies and no input is coupled per step.
+        can_coast = self.coasting and adaptive is None and self._bound_ok and not self._connections
         try:
             while st.ticks < sc.stop_ticks:
                 in_zone = self._enter_phase()
@@ -322,6 +382,8 @@ class Master:
                 else:
                     if not self._wrench_is_zero:
                         self._set_wrench(Wrench.zero(), *self._poses())
+                    if can_coast and self._coast(progress_every):
+                        continue
                     step = self._free_step_ticks()
                 self._apply_connections()
                 self._set_contact_flags(st.phase == CONTACT)

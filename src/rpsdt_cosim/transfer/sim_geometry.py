@@ -13,7 +13,7 @@ is right even at 90 % of the diameter, where a rigid sphere would already be pie
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -34,6 +34,7 @@ PART_SHAPES = ("probe", "drogue")
 _OPEN_MARGIN_M = 1e-5
 _NO_DISTANCE = float(np.finfo(float).max)
 _NOWHERE = np.zeros(3)
+Point = tuple[float, float, float]
 
 #: The base plate under a ``tennis_ball`` body: its top face is the body frame's xy plane.
 BALL_BASE_SIZE_M = 0.3
@@ -80,7 +81,8 @@ class BodyGeometry:
             self.load_point_m = geometry_offset.transform_point([0.0, 0.0, diameter / 2.0])
             geometry_offset = geometry_offset @ Pose([0.0, 0.0, -BALL_BASE_THICKNESS_M / 2.0])
         self._shape_pose = geometry_offset
-        self.obj = fcl.CollisionObject(fcl_geometry(shape, dimensions_m), fcl.Transform())
+        self.geometry = fcl_geometry(shape, dimensions_m)
+        self.obj = fcl.CollisionObject(self.geometry, fcl.Transform())
         #: Half edges (m) of the collision box, for the closed-form distance of two boxes; None if no box.
         self.box_half_m: np.ndarray | None = None
         if shape == "tennis_ball":
@@ -309,6 +311,41 @@ class GapBetween:
         self._parts: tuple[Part, Part] | None = None
         if {body_a.shape, body_b.shape} & set(PART_SHAPES):
             self._parts = (full_scale_part(body_a.shape), full_scale_part(body_b.shape))
+
+    def translating(self, rot_a: np.ndarray, rot_b: np.ndarray) -> Callable[[Point, Point], float] | None:
+        """The gap of two bodies held at fixed rotations, from their origins alone (None for AAR parts).
+
+        The master's exact query every few free steps: it moves the two FCL objects by their translations
+        only (the rotations are set once), where a call with poses composes and converts two of them. The
+        same FCL distance, so the same gap; an overlap goes the way of :meth:`__call__`.
+        """
+        if self._parts is not None:
+            return None
+        a, b = self.a, self.b
+        # Each collision shape relative to its body's origin: fixed, as the rotation is.
+        shape_a = Pose.from_rotation([0.0, 0.0, 0.0], rot_a) @ a._shape_pose
+        shape_b = Pose.from_rotation([0.0, 0.0, 0.0], rot_b) @ b._shape_pose
+        off_a, off_b = shape_a.position_m, shape_b.position_m
+        obj_a = fcl.CollisionObject(a.geometry, fcl.Transform(shape_a.rotation, off_a))
+        obj_b = fcl.CollisionObject(b.geometry, fcl.Transform(shape_b.rotation, off_b))
+        request, result, distance = fcl.DistanceRequest(), fcl.DistanceResult(), fcl.distance
+        standoff, no_distance = a.standoff_m + b.standoff_m, _NO_DISTANCE
+        (ax, ay, az), (bx, by, bz) = (float(v) for v in off_a), (float(v) for v in off_b)
+
+        at_a, at_b = np.empty(3), np.empty(3)  # refilled per call: python-fcl takes arrays only
+
+        def gap(origin_a: Point, origin_b: Point) -> float:
+            at_a[0], at_a[1], at_a[2] = origin_a[0] + ax, origin_a[1] + ay, origin_a[2] + az
+            at_b[0], at_b[1], at_b[2] = origin_b[0] + bx, origin_b[1] + by, origin_b[2] + bz
+            obj_a.setTranslation(at_a)
+            obj_b.setTranslation(at_b)
+            result.min_distance = no_distance  # python-fcl only overwrites a result holding a larger one
+            d = distance(obj_a, obj_b, request, result)
+            if d > 0.0:
+                return float(d) - standoff
+            return self(Pose.from_rotation(origin_a, rot_a), Pose.from_rotation(origin_b, rot_b))
+
+        return gap
 
     def __call__(self, pose_a: Pose, pose_b: Pose) -> float:
         if self._parts is not None:
