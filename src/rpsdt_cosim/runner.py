@@ -7,10 +7,12 @@ properly, ``summary.json`` says what happened (``status``, ``message``), and the
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import shutil
 import sys
 import time
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -113,6 +115,35 @@ def _restore(master: Master, subs: dict[str, Substructure], transfer: TransferSy
     master.restore(cp.master, history_from_log(out_dir, segments, names, cp.ticks))
 
 
+def _start_reference(sc: Scenario) -> Any:
+    """The drop-rig reference experiment of a drop-test scenario, started beside the run (None if none).
+
+    It depends on the scenario alone, so a forked worker simulates it on the second core while the master
+    runs; the run waits for it only at the end. Where a worker cannot be forked (no fork start method,
+    or inside a daemonic sweep worker) it runs here, after the master, as ``result()`` asks for it.
+    """
+    if sc.kind != "droptest" or not sc.reference_experiment:
+        return None
+    from rpsdt_cosim.validation.scenario_reference import droptest_reference
+
+    if "fork" not in multiprocessing.get_all_start_methods() or multiprocessing.current_process().daemon:
+        return _Lazy(droptest_reference, sc)
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
+    future = pool.submit(droptest_reference, sc)
+    pool.shutdown(wait=False)  # the worker exits after its one job; result() still waits for it
+    return future
+
+
+class _Lazy:
+    """A job run on first ``result()``."""
+
+    def __init__(self, function: Callable[[Scenario], Any], sc: Scenario) -> None:
+        self.function, self.sc = function, sc
+
+    def result(self) -> Any:
+        return self.function(self.sc)
+
+
 def _fresh_run_dir(out_dir: Path) -> None:
     """A new run replaces an old one's log segments and checkpoint in the same folder."""
     for path in segment_paths(out_dir):
@@ -155,6 +186,7 @@ def run_scenario(sc: Scenario, out_dir: Path, figures: bool = True, progress: bo
             on_progress(st)
 
     restore_signals = install_signal_handlers()
+    reference_job = _start_reference(sc)
     try:
         for spec in sc.substructures:
             subs[spec.name] = Substructure(spec, log_sink=_event_sink(recorder, spec.name))
@@ -198,10 +230,12 @@ def run_scenario(sc: Scenario, out_dir: Path, figures: bool = True, progress: bo
     else:
         summary = {"scenario": sc.name, "status": status, "wall_time_s": wall}
     reference = None
-    if master is not None and sc.kind == "droptest" and sc.reference_experiment:
-        from rpsdt_cosim.validation.scenario_reference import droptest_reference
-
-        reference, ref_metrics = droptest_reference(sc)
+    if master is not None and reference_job is not None:
+        try:
+            reference, ref_metrics = reference_job.result()
+        except Exception as exc:  # the reference never hides the run's own outcome (a Ctrl-C reaches it too)
+            ref_metrics = {"error": f"{type(exc).__name__}: {exc}"}
+            print(f"rpsdt-cosim: warning: reference experiment not simulated: {exc}", file=sys.stderr)
         summary["reference_experiment"] = ref_metrics
     summary["message"] = message
     recorder.write("/events", master.state.ticks if master else 0, {"source": "master", "level": status,

@@ -8,8 +8,8 @@ from typing import Any
 
 from rpsdt_cosim.errors import TransferError
 from rpsdt_cosim.scenario.schema import Where, dataclass_from_table
-from rpsdt_cosim.spatial import Pose
-from rpsdt_cosim.transfer.lab_specimen import ContactSample
+from rpsdt_cosim.spatial import Pose, PoseBatch
+from rpsdt_cosim.transfer.lab_specimen import ContactPath, ContactSample
 from rpsdt_cosim.transfer.specimen.probe_drogue import ProbeDrogueContact, ProbeDrogueParams
 from rpsdt_cosim.transfer.specimen.tennis_ball import Branch, TennisBallLaw, TennisBallParams, TennisBallState
 
@@ -66,6 +66,12 @@ class ProbeDrogueSpecimen:
     def peek(self, pose_lab_a: Pose, pose_lab_b: Pose) -> ContactSample:
         result = self.contact.peek(pose_lab_a, pose_lab_b)
         return ContactSample(result.wrench_drogue, result.penetration_m)
+
+    def evaluate_path(self, poses_lab_a: PoseBatch, poses_lab_b: PoseBatch, lab_dt_s: float,
+                      advance: bool = True) -> ContactPath:
+        """``evaluate`` (or ``peek``) at every row in turn: :meth:`ProbeDrogueContact.evaluate_path`."""
+        wrench, penetration = self.contact.evaluate_path(poses_lab_a, poses_lab_b, lab_dt_s, advance)
+        return ContactPath(wrench, penetration)
 
     def state(self) -> dict[str, Any]:
         return self.contact.state().to_dict()

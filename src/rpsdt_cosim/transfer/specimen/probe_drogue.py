@@ -21,6 +21,13 @@ can advance every specimen alike. Frames: the drogue frame is :func:`.geometry.d
 down, origin in the coupling's aft face); the returned wrench is the one the probe exerts *on the
 drogue*, in the drogue frame, about its origin (the F/T sensor between drogue and flange sees its
 reaction, plus the drogue's weight).
+
+:meth:`ProbeDrogueContact.evaluate_path` loads a whole motion at once (the emulator's fast path): the
+geometry of every row from :mod:`.geometry_batch` (closed forms for the tip sphere on the panels and the
+coupling, fcl for the shaft), then the friction recursion of :meth:`ProbeDrogueContact.wrench_on_drogue`
+row by row. The per-call path uses the same geometry for its one row, so both give the same answer;
+fcl's own EPA answer on the panels (:meth:`ProbeDrogueContact.fcl_contacts`) differs from it by up to
+~1e-6 m in depth and ~3e-4 m in the witness points.
 """
 
 from __future__ import annotations
@@ -32,7 +39,7 @@ from typing import Any
 import numpy as np
 
 from rpsdt_cosim.errors import TransferError
-from rpsdt_cosim.spatial import Pose, Vector, Wrench
+from rpsdt_cosim.spatial import Pose, PoseBatch, Vector, Wrench
 from rpsdt_cosim.transfer.specimen.geometry import (
     AAR_LAB_SCALE,
     ContactGeometry,
@@ -41,8 +48,10 @@ from rpsdt_cosim.transfer.specimen.geometry import (
     drogue,
     probe_nozzle,
 )
+from rpsdt_cosim.transfer.specimen.geometry_batch import BatchOverlaps, drogue_convex_shapes
 
 Point = tuple[float, float, float]
+_Anchor = tuple[float, float, float, float, float, float]  # drogue point, probe point: one flat tuple
 
 
 @dataclass(frozen=True)
@@ -155,6 +164,7 @@ class ProbeDrogueContact:
         self.probe = probe if probe is not None else probe_nozzle(scale=self.params.scale)
         self.drogue = drogue_part if drogue_part is not None else drogue(scale=self.params.scale)
         self._state = ProbeDrogueState()
+        self._batch: BatchOverlaps | None = None  # built on the first evaluate_path
 
     def wrench_on_drogue(self, pose_lab_probe: Pose, pose_lab_drogue: Pose, lab_dt_s: float = 0.0
                          ) -> ContactResult:
@@ -187,7 +197,7 @@ class ProbeDrogueContact:
         if not (lab_dt_s >= 0.0 and math.isfinite(lab_dt_s)):
             raise TransferError(f"probe-drogue contact needs lab_dt_s >= 0, got {lab_dt_s}")
         pose_d_p = pose_lab_drogue.inverse() @ pose_lab_probe
-        found = [c for c in contacts_in_b(self.probe, pose_d_p, self.drogue) if c.in_contact]
+        found = [c for c in self._contacts(pose_d_p) if c.in_contact]
         if not found:
             return ProbeDrogueState((), self._state.contact_lab_time_s), ContactResult(
                 Wrench.zero(), 0.0, np.zeros(3), False, ())
@@ -205,6 +215,114 @@ class ProbeDrogueContact:
         state = ProbeDrogueState(tuple(anchors), self._state.contact_lab_time_s + lab_dt_s)
         return state, ContactResult(Wrench(force, torque), deepest.penetration_m, deepest.normal.copy(),
                                     sticking, tuple(found))
+
+    def _contacts(self, pose_d_p: Pose) -> tuple[ContactGeometry, ...]:
+        """The overlapping body pairs at T_drogue_probe (drogue frame), as :meth:`evaluate_path` finds them.
+
+        The closed forms of :mod:`.geometry_batch` (fcl where they have none) for this one row, so that the
+        per-call and the path answers are the same: fcl's own EPA depth on the canopy panels is off by up to
+        ~1e-6 m (22 N at full scale in the AAR scenario), its witness points by ~3e-4 m sideways.
+        """
+        found = self.batch_geometry().overlaps(pose_d_p.rotation[None], pose_d_p.position_m[None])
+        return tuple(ContactGeometry(p.body_a, p.body_b, -float(p.depth_m[0]), p.normal[0].copy(),
+                                     p.point_a_m[0].copy(), p.point_b_m[0].copy()) for p in found if p.hit[0])
+
+    def fcl_contacts(self, pose_d_p: Pose) -> tuple[ContactGeometry, ...]:
+        """The touching body pairs at T_drogue_probe by fcl alone (:func:`.geometry.contacts_in_b`)."""
+        return contacts_in_b(self.probe, pose_d_p, self.drogue)
+
+    def batch_geometry(self) -> BatchOverlaps:
+        """The vectorised overlap geometry of :meth:`evaluate_path` (closed forms where it has them)."""
+        if self._batch is None:
+            self._batch = BatchOverlaps(self.probe, self.drogue, drogue_convex_shapes(self.drogue, self.params.scale))
+        return self._batch
+
+    def evaluate_path(self, poses_lab_probe: PoseBatch, poses_lab_drogue: PoseBatch, lab_dt_s: float,
+                      advance: bool = True) -> tuple[Vector, Vector]:
+        """:meth:`wrench_on_drogue` at every row in turn (or :meth:`peek` at each if not ``advance``).
+
+        Returns the wrenches on the drogue (m, 6) ``[f, torque about the drogue origin]`` in the drogue frame
+        and the penetrations (m,). The geometry of all rows comes from :meth:`batch_geometry` at once; the
+        stick/slip recursion is sequential by nature and runs in plain floats over the rows in contact,
+        step for step as :meth:`_one_contact` (a row out of contact drops every anchor). With ``advance`` the
+        memory ends as m calls of :meth:`wrench_on_drogue` leave it; without, it is untouched.
+        """
+        if not (lab_dt_s >= 0.0 and math.isfinite(lab_dt_s)):
+            raise TransferError(f"probe-drogue contact needs lab_dt_s >= 0, got {lab_dt_s}")
+        m = len(poses_lab_probe)
+        wrench, penetration = np.zeros((m, 6)), np.zeros(m)
+        if m == 0:
+            return wrench, penetration
+        # T_drogue_probe row by row: R_d^T R_p and R_d^T (p_p - p_d).
+        Rd, Rp = poses_lab_drogue.rotation, poses_lab_probe.rotation
+        dp = poses_lab_probe.position_m - poses_lab_drogue.position_m
+        if poses_lab_drogue.constant:
+            R = np.einsum("ji,mjk->mik", Rd[0], Rp)
+            t = dp @ Rd[0]
+        else:
+            R = np.einsum("mji,mjk->mik", Rd, Rp)
+            t = np.einsum("mji,mj->mi", Rd, dp)
+        pairs = self.batch_geometry().overlaps(R, t)
+        # The contacts in order (row, then body pair as _evaluate lists them), with all they need that does
+        # not depend on the friction memory: T_drogue_probe, normal, contact point (drogue and probe frame).
+        row, which = np.nonzero(np.array([pair.hit for pair in pairs]).T)  # (m, n_pairs) -> row-major order
+        start: dict[tuple[str, str], _Anchor] = {a.body_pair: (*a.drogue_point_m, *a.probe_point_m)
+                                                 for a in self._state.anchors}
+        contact_time = self._state.contact_lab_time_s
+        final: dict[tuple[str, str], _Anchor] = {}
+        if len(row):
+            depth = np.array([pair.depth_m for pair in pairs])[which, row]
+            normal = np.array([pair.normal for pair in pairs])[which, row]
+            point = 0.5 * (np.array([pair.point_a_m for pair in pairs])[which, row]
+                           + np.array([pair.point_b_m for pair in pairs])[which, row])
+            Rc, tc = R[row], t[row]
+            # T_probe_drogue applied to the point, as Pose.inverse and transform_point form it: R^T c - R^T t.
+            point_p = np.einsum("kji,kj->ki", Rc, point) - np.einsum("kji,kj->ki", Rc, tc)
+            p = self.params
+            k_t, mu = p.tangential_stiffness_n_per_m, p.friction_coefficient
+            f_n = p.normal_stiffness_n_per_m * depth
+            data = np.hstack((row[:, None], which[:, None], Rc.reshape(-1, 9), tc, normal, point, point_p,
+                              (mu * f_n)[:, None])).tolist()
+            names = [(pair.body_a, pair.body_b) for pair in pairs]
+            anchors: dict[tuple[str, str], _Anchor] = start
+            new = start
+            friction: list[tuple[float, float, float]] = []
+            current = -1.0
+            for (k, w, r00, r01, r02, r10, r11, r12, r20, r21, r22, tx, ty, tz, nx, ny, nz, cx, cy, cz,
+                 qx, qy, qz, limit) in data:
+                if k != current:  # a new row: the previous row's anchors, unless a row out of contact came between
+                    anchors = start if not advance else new if k == current + 1.0 else {}
+                    new, current = {}, k
+                name = names[int(w)]
+                anchor = anchors.get(name)
+                if anchor is None:  # first touch: the spring starts unstretched
+                    anchor = (cx, cy, cz, qx, qy, qz)
+                ax, ay, az, px, py, pz = anchor
+                # Stretch of the spring: the nozzle's material point now, relative to its drogue anchor.
+                sx = r00 * px + r01 * py + r02 * pz + tx - ax
+                sy = r10 * px + r11 * py + r12 * pz + ty - ay
+                sz = r20 * px + r21 * py + r22 * pz + tz - az
+                sn = sx * nx + sy * ny + sz * nz
+                gx, gy, gz = -k_t * (sx - sn * nx), -k_t * (sy - sn * ny), -k_t * (sz - sn * nz)
+                magnitude = math.sqrt(gx * gx + gy * gy + gz * gz)
+                if not magnitude <= limit:  # slip: re-anchor with the spring on the friction cone
+                    s = limit / magnitude
+                    gx, gy, gz = gx * s, gy * s, gz * s
+                    anchor = (cx + gx / k_t, cy + gy / k_t, cz + gz / k_t, qx, qy, qz)
+                new[name] = anchor
+                friction.append((gx, gy, gz))
+            # Forces and moments of all contacts at once, summed per row in the contacts' order.
+            f = f_n[:, None] * normal - np.array(friction)
+            np.add.at(wrench, row, np.hstack((f, np.cross(point, f))))
+            np.maximum.at(penetration, row, depth)
+            if current == m - 1:
+                final = new
+            for _ in range(len(np.unique(row))):  # summed as the calls one by one would
+                contact_time += lab_dt_s
+        if advance:
+            self._state = ProbeDrogueState(tuple(FrictionAnchor(name, (a[0], a[1], a[2]), (a[3], a[4], a[5]))
+                                                 for name, a in final.items()), contact_time)
+        return wrench, penetration
 
     def _one_contact(self, c: ContactGeometry, anchor: FrictionAnchor | None, pose_d_p: Pose,
                      pose_p_d: Pose) -> tuple[Vector, FrictionAnchor, bool]:

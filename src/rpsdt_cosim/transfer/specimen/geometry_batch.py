@@ -1,0 +1,428 @@
+"""Exact overlap geometry of two :class:`.geometry.Part` s at many relative poses at once (the fast path).
+
+:func:`.geometry.contacts_in_b` answers one pose with fcl, element pair by element pair; a 12 ms
+controller cycle asks it ~250 times per pseudostep. :class:`BatchOverlaps` answers all rows of a motion
+in a few numpy calls and gives, per pair of bodies and row, what ``contacts_in_b(..., margin_m=0)``
+gives: the deepest overlapping element pair, its depth, unit normal (a -> b) and witness points
+(``point_a - point_b = depth * normal``).
+
+* Culling: every element bounding sphere of a, placed in b's frame for every row, against every
+  element bounding box of b -- the bound of :func:`.geometry._gap_bounds`, as one matrix product.
+* Closed forms, exact to rounding, over the surviving (row, element pair) set: a sphere of a against a
+  convex polytope of b (:class:`ConvexShape`: its face planes, face polygons and edges) or against a
+  finite solid cylinder of b. fcl's GJK/EPA on a ``Convex`` is good to ~1e-7 m only, which a stiff
+  contact (1e5 N/m) would turn into 0.01 N of jitter.
+* Everything else (a shaft cylinder against a canopy panel or the coupling) goes to the same fcl
+  calls as :func:`.geometry._body_pair`, for the flagged rows only, after a separating-plane test
+  (the polytope's face planes and the cylinder's caps) has dismissed the pairs that provably do not touch.
+
+fcl's ``Convex`` does not give its vertices back, so the polytopes are handed in (:func:`drogue_convex_shapes`
+rebuilds the canopy panels and checks them against the part's elements); an element without one is an
+"other" pair and goes to fcl.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import fcl
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from rpsdt_cosim.spatial import Pose, Vector
+from rpsdt_cosim.transfer.specimen.geometry import (
+    _HEX_FACES,
+    _WITNESS_PULL_REL,
+    Element,
+    Part,
+    _canopy_panel_vertices,
+    _deepest_overlap,
+    _overlap_witnesses,
+    _unit,
+    convex_element,
+)
+
+_SPHERE, _CYLINDER, _CONVEX, _OTHER = 0, 1, 2, 3
+_Z = np.array([0.0, 0.0, 1.0])
+
+
+@dataclass(frozen=True, eq=False)
+class ConvexShape:
+    """A convex polytope as half-spaces, face polygons and edges, in its element's frame.
+
+    Attributes
+    ----------
+    vertices
+        (V, 3) vertices (m).
+    normals, offsets
+        (F, 3) outward unit face normals and (F,) offsets: the solid is ``normals @ x <= offsets``.
+    faces
+        (F, Q, 3) face polygons, counter-clockwise seen from outside; shorter faces repeat their last vertex.
+    edges
+        (E, 2, 3) the distinct edges' end points.
+    """
+
+    vertices: Vector
+    normals: Vector
+    offsets: Vector
+    faces: Vector
+    edges: Vector
+
+    @staticmethod
+    def from_faces(vertices_m: ArrayLike, faces: Sequence[Sequence[int]]) -> ConvexShape:
+        """The polytope with ``vertices_m`` (V, 3) and planar polygonal ``faces`` (vertex indices, any winding)."""
+        verts = np.asarray(vertices_m, dtype=float).reshape(-1, 3)
+        centre = verts.mean(axis=0)
+        q = max(len(f) for f in faces)
+        normals, offsets, polys = [], [], []
+        edges: dict[tuple[int, int], None] = {}
+        for face in faces:
+            idx = list(face)
+            p0, p1, p2 = verts[idx[0]], verts[idx[1]], verts[idx[2]]
+            n = np.cross(p1 - p0, p2 - p0)
+            if float(np.dot(n, p0 - centre)) < 0.0:
+                idx.reverse()
+                n = -n
+            n = n / np.linalg.norm(n)
+            normals.append(n)
+            offsets.append(float(np.mean(verts[idx] @ n)))
+            polys.append(verts[idx + [idx[-1]] * (q - len(idx))])
+            for u, v in zip(idx, idx[1:] + idx[:1], strict=True):
+                edges[(min(u, v), max(u, v))] = None
+        return ConvexShape(verts, np.array(normals), np.array(offsets), np.array(polys),
+                           np.array([[verts[u], verts[v]] for u, v in edges]))
+
+    def placed(self, pose: Pose) -> ConvexShape:
+        """The same polytope with its vectors mapped by ``pose`` (element frame -> part frame)."""
+        R, t = pose.rotation, pose.position_m
+        normals = self.normals @ R.T
+        return ConvexShape(self.vertices @ R.T + t, normals, self.offsets + normals @ t,
+                           self.faces @ R.T + t, self.edges @ R.T + t)
+
+
+def drogue_convex_shapes(part: Part, scale: float) -> dict[tuple[str, int], ConvexShape]:
+    """The canopy panels of a :func:`.geometry.drogue` at ``scale`` as ``{("canopy", k): shape}``.
+
+    Each panel is rebuilt from :func:`.geometry._canopy_panel_vertices` and kept only if
+    :func:`.geometry.convex_element` of it gives that element's pose and bounding volumes exactly, so a
+    part built otherwise gets no shape (its panels then go to fcl) rather than a wrong one.
+    """
+    bodies = [b for b in part.bodies if b.name == "canopy"]
+    if not bodies:
+        return {}
+    panels = bodies[0].elements
+    shapes: dict[tuple[str, int], ConvexShape] = {}
+    for k, (element, verts) in enumerate(zip(panels, _canopy_panel_vertices(scale, len(panels)), strict=True)):
+        if _same_element(element, convex_element(verts, _HEX_FACES, element.pose_part_element)):
+            shapes[("canopy", k)] = ConvexShape.from_faces(verts, _HEX_FACES)
+    return shapes
+
+
+def _same_element(e: Element, f: Element) -> bool:
+    return (isinstance(e.geometry, fcl.Convex) and e.geometry.num_faces == f.geometry.num_faces
+            and e.bound_centre_m == f.bound_centre_m and e.bound_radius_m == f.bound_radius_m
+            and e.box_half_m == f.box_half_m and np.array_equal(e.box_pose.matrix(), f.box_pose.matrix()))
+
+
+# ------------------------------------------------------------------------------------------ closed forms
+
+
+def sphere_convex(centre: Vector, radius: Vector, normals: Vector, offsets: Vector, faces: Vector,
+                  edges: Vector, overlaps_only: bool = False) -> tuple[Vector, Vector, Vector, Vector]:
+    """Signed distance, normal (sphere -> polytope) and witness points of K spheres and K polytopes.
+
+    ``centre`` (K, 3), ``radius`` (K,) and the :class:`ConvexShape` arrays with a leading K axis, all in
+    one frame. Centre inside: the depth is ``r - max_f s_f`` (``s_f`` the signed distances to the face
+    planes, the nearest face's projection being the deepest point of the polytope's boundary); outside:
+    the exact closest point over the face polygons (projection inside the polygon) and the edges.
+    With ``overlaps_only`` a sphere beyond a face plane (``s_max >= r``) gets the positive lower bound
+    ``s_max - r`` and no closest point, which a search for overlaps does not need.
+    """
+    s = np.einsum("kfi,ki->kf", normals, centre) - offsets
+    f = np.argmax(s, axis=1)
+    rows = np.arange(len(s))
+    s_max, n_f = s[rows, f], normals[rows, f]
+    # Inside (s_max <= 0): leave through the nearest face; the normal a -> b points back into b.
+    normal = -n_f
+    point_b = centre - s_max[:, None] * n_f
+    signed = s_max - radius
+    outside = np.flatnonzero((s_max > 0.0) & (s_max < radius) if overlaps_only else s_max > 0.0)
+    if len(outside):
+        # Outside, but over the nearest plane's face: its projection is the closest point (no point of the
+        # polytope is nearer than a plane that bounds it), as set above. Only the others need the full search.
+        fc = faces[outside, f[outside]]
+        out_dir = np.cross(np.roll(fc, -1, axis=1) - fc, n_f[outside, None, :])
+        over_face = np.all(np.einsum("kqi,kqi->kq", point_b[outside, None, :] - fc, out_dir) <= 0.0, axis=1)
+        outside = outside[~over_face]
+    if len(outside):
+        c, s_o, nrm, fc, ed = centre[outside], s[outside], normals[outside], faces[outside], edges[outside]
+        proj = c[:, None, :] - s_o[:, :, None] * nrm  # (k, F, 3) on each face plane
+        side = np.roll(fc, -1, axis=2) - fc  # (k, F, Q, 3) polygon edges, counter-clockwise about n
+        out_dir = np.cross(side, nrm[:, :, None, :])  # in-plane outward edge normals
+        in_poly = np.all(np.einsum("kfqi,kfqi->kfq", proj[:, :, None, :] - fc, out_dir) <= 0.0, axis=2)
+        face_d = np.where(in_poly, np.abs(s_o), np.inf)
+        p0, d = ed[:, :, 0], ed[:, :, 1] - ed[:, :, 0]
+        u = np.clip(np.einsum("kei,kei->ke", c[:, None, :] - p0, d) / np.einsum("kei,kei->ke", d, d), 0.0, 1.0)
+        q_e = p0 + u[:, :, None] * d
+        edge_d = np.linalg.norm(q_e - c[:, None, :], axis=2)
+        idx = np.arange(len(c))
+        fb, eb = np.argmin(face_d, axis=1), np.argmin(edge_d, axis=1)
+        use_face = face_d[idx, fb] <= edge_d[idx, eb]
+        q = np.where(use_face[:, None], proj[idx, fb], q_e[idx, eb])
+        dist = np.where(use_face, face_d[idx, fb], edge_d[idx, eb])
+        point_b[outside] = q
+        normal[outside] = (q - c) / dist[:, None]
+        signed[outside] = dist - radius[outside]
+    return signed, normal, centre + radius[:, None] * normal, point_b
+
+
+def sphere_cylinder(centre: Vector, radius: Vector, axis_centre: Vector, axis: Vector, cyl_radius: Vector,
+                    half_length: Vector) -> tuple[Vector, Vector, Vector, Vector]:
+    """Signed distance, normal (sphere -> cylinder) and witness points of K spheres and K solid cylinders.
+
+    The cylinders have centre ``axis_centre`` (K, 3), unit ``axis`` (K, 3), radius and half-length (K,).
+    Centre inside: leave through the nearer of side and cap; outside: the exact closest point (radial part
+    clamped to the radius, axial part to the caps).
+    """
+    d = centre - axis_centre
+    z = np.einsum("ki,ki->k", d, axis)
+    w = d - z[:, None] * axis
+    rho = np.linalg.norm(w, axis=1)
+    # Radial unit vector; on the axis any perpendicular will do (the cylinder's own x, from the axis).
+    perp = np.cross(axis, np.where(np.abs(axis[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]]))
+    w_hat = np.where((rho > 0.0)[:, None], w / np.where(rho > 0.0, rho, 1.0)[:, None],
+                     perp / np.linalg.norm(perp, axis=1)[:, None])
+    inside = (rho <= cyl_radius) & (np.abs(z) <= half_length)
+    side_gap, cap_gap = cyl_radius - rho, half_length - np.abs(z)
+    through_side = side_gap < cap_gap
+    cap_dir = np.where((z >= 0.0)[:, None], axis, -axis)
+    out_n = np.where(through_side[:, None], w_hat, cap_dir)  # outward normal of the nearer surface
+    s_in = -np.minimum(side_gap, cap_gap)
+    # Outside: closest point of the solid.
+    radial = np.where((rho <= cyl_radius)[:, None], w, cyl_radius[:, None] * w_hat)
+    q = axis_centre + np.clip(z, -half_length, half_length)[:, None] * axis + radial
+    gap = q - centre
+    dist = np.linalg.norm(gap, axis=1)
+    safe = np.where(inside, 1.0, dist)
+    normal = np.where(inside[:, None], -out_n, gap / safe[:, None])
+    point_b = np.where(inside[:, None], centre - s_in[:, None] * out_n, q)
+    signed = np.where(inside, s_in, dist) - radius
+    return signed, normal, centre + radius[:, None] * normal, point_b
+
+
+def _cylinder_apart(centre: Vector, axis: Vector, cyl_radius: Vector, half_length: Vector, normals: Vector,
+                    offsets: Vector, vertices: Vector) -> NDArray[np.bool_]:
+    """(K,) True where a face plane of the polytope or a cap plane of the cylinder separates them (proof of no
+    overlap; False says nothing)."""
+    c_n = np.einsum("kfi,ki->kf", normals, centre)
+    a_n = np.einsum("kfi,ki->kf", normals, axis)
+    lowest = c_n - half_length[:, None] * np.abs(a_n) - cyl_radius[:, None] * np.sqrt(np.maximum(1.0 - a_n**2, 0.0))
+    along = np.einsum("kvi,ki->kv", vertices - centre[:, None, :], axis)
+    caps = (along.min(axis=1) > half_length) | (along.max(axis=1) < -half_length)
+    return np.asarray(np.any(lowest > offsets, axis=1) | caps)
+
+
+# ------------------------------------------------------------------------------------------- the batch
+
+
+@dataclass(frozen=True, eq=False)
+class PairOverlaps:
+    """One pair of bodies along the rows: where they overlap and the deepest element pair's geometry.
+
+    ``hit`` (m,) bool; ``depth_m`` (m,) (> 0 where hit, else 0); ``normal`` (m, 3) a -> b, ``point_a_m`` and
+    ``point_b_m`` (m, 3) as in :class:`.geometry.ContactGeometry`; all in b's frame, zeros where not hit.
+    """
+
+    body_a: str
+    body_b: str
+    hit: Vector
+    depth_m: Vector
+    normal: Vector
+    point_a_m: Vector
+    point_b_m: Vector
+
+
+def _kind(e: Element, has_shape: bool) -> int:
+    if has_shape:
+        return _CONVEX
+    if isinstance(e.geometry, fcl.Sphere) and e.bound_centre_m == (0.0, 0.0, 0.0):
+        return _SPHERE
+    if isinstance(e.geometry, fcl.Cylinder):
+        return _CYLINDER
+    return _OTHER
+
+
+class _Elements:
+    """All elements of one part, flattened over its bodies, as arrays in the part frame."""
+
+    def __init__(self, part: Part, shapes: Mapping[tuple[str, int], ConvexShape]) -> None:
+        els = [(bi, body.name, k, e) for bi, body in enumerate(part.bodies) for k, e in enumerate(body.elements)]
+        self.body = np.array([bi for bi, _, _, _ in els])
+        poses = [e.pose_part_element for _, _, _, e in els]
+        self.rot = np.array([p.rotation for p in poses])
+        self.pos = np.array([p.position_m for p in poses])
+        self.kind = np.array([_kind(e, (name, k) in shapes) for _, name, k, e in els])
+        self.radius = np.array([float(e.geometry.radius) if self.kind[n] in (_SPHERE, _CYLINDER) else 0.0
+                                for n, (_, _, _, e) in enumerate(els)])
+        self.half_length = np.array([0.5 * float(e.geometry.lz) if self.kind[n] == _CYLINDER else 0.0
+                                     for n, (_, _, _, e) in enumerate(els)])
+        self.axis = self.rot[:, :, 2]
+        self.sphere_c = np.array([p.transform_point(e.bound_centre_m) for p, (_, _, _, e) in zip(poses, els,
+                                                                                                  strict=True)])
+        self.sphere_r = np.array([e.bound_radius_m for _, _, _, e in els])
+        boxes = [p @ e.box_pose for p, (_, _, _, e) in zip(poses, els, strict=True)]
+        self.box_c = np.array([b.position_m for b in boxes])
+        self.box_axes = np.array([b.rotation for b in boxes])
+        self.box_half = np.array([e.box_half_m for _, _, _, e in els])
+        # Polytopes in the part frame, padded to a common face, vertex and edge count (repeats are harmless).
+        placed = [shapes[(name, k)].placed(e.pose_part_element) if (name, k) in shapes else None
+                  for _, name, k, e in els]
+        real = [s for s in placed if s is not None]
+        self.convex_index = np.full(len(els), -1)
+        self.normals = self.offsets = self.faces = self.edges = self.vertices = np.zeros((0, 0, 3))
+        if real:
+            nf = max(len(s.normals) for s in real)
+            nq = max(s.faces.shape[1] for s in real)
+            ne = max(len(s.edges) for s in real)
+            nv = max(len(s.vertices) for s in real)
+
+            def pad(a: Vector, n: int) -> Vector:
+                return np.concatenate([a, np.repeat(a[-1:], n - len(a), axis=0)])
+
+            self.normals = np.array([pad(s.normals, nf) for s in real])
+            self.offsets = np.array([pad(s.offsets, nf) for s in real])
+            self.faces = np.array([pad(np.concatenate([s.faces, np.repeat(s.faces[:, -1:], nq - s.faces.shape[1],
+                                                                          axis=1)], axis=1), nf) for s in real])
+            self.edges = np.array([pad(s.edges, ne) for s in real])
+            self.vertices = np.array([pad(s.vertices, nv) for s in real])
+            self.convex_index[[n for n, s in enumerate(placed) if s is not None]] = np.arange(len(real))
+
+
+class BatchOverlaps:
+    """The overlapping body pairs of part a and part b at many poses T_b_a, as :func:`.geometry.contacts_in_b`.
+
+    Parameters
+    ----------
+    part_a, part_b
+        The parts (a moves, vectors are in b's frame).
+    convex_shapes
+        Polytopes of b's convex elements, keyed ``(body name, element index)``, in the element frame.
+    """
+
+    def __init__(self, part_a: Part, part_b: Part, convex_shapes: Mapping[tuple[str, int], ConvexShape] | None = None
+                 ) -> None:
+        self.part_a, self.part_b = part_a, part_b
+        self._a = _Elements(part_a, {})
+        self._b = _Elements(part_b, convex_shapes or {})
+        b = self._b
+        # Culling, first along each box's thinnest axis alone (one matrix product for all rows): box-local
+        # coordinates are x @ axes - box_c @ axes.
+        thin = np.argmin(b.box_half, axis=1)
+        cols = np.arange(len(thin))
+        self._thin_axes = b.box_axes[cols, :, thin].T  # (3, nb)
+        self._thin_c = np.einsum("jk,jk->j", b.box_c, b.box_axes[cols, :, thin])
+        self._thin_half = b.box_half[cols, thin]
+        self._moving = [fcl.CollisionObject(e.geometry, fcl.Transform()) for body in part_a.bodies
+                        for e in body.elements]
+        self._fixed = part_b.fcl_objects(Pose())
+        nb = len(part_b.bodies)
+        self._pairs = [(ia, ib) for ia in range(len(part_a.bodies)) for ib in range(nb)]
+        self.n_fcl_calls = 0  # fcl collide calls made so far (diagnostics)
+
+    def overlaps(self, rotation: Vector, position_m: Vector) -> tuple[PairOverlaps, ...]:
+        """Every body pair (a's bodies outer, b's inner, as ``contacts_in_b``) at the m poses ``T_b_a``.
+
+        ``rotation`` (m, 3, 3) and ``position_m`` (m, 3) are T_b_a row by row.
+        """
+        a, b = self._a, self._b
+        R, t = np.asarray(rotation, dtype=float), np.asarray(position_m, dtype=float)
+        m, na = len(t), len(a.sphere_r)
+        sc = np.einsum("mij,nj->mni", R, a.sphere_c) + t[:, None, :]  # (m, na, 3) a's bounding spheres in b
+        flat = sc.reshape(-1, 3)
+        r_flat = np.tile(a.sphere_r, m)
+        slab = np.abs(flat @ self._thin_axes - self._thin_c) - self._thin_half
+        fa, jb = np.nonzero(slab <= r_flat[:, None])
+        # The bound of _gap_bounds on the survivors: sphere to box, <= 0 (compared squared).
+        local = np.einsum("ki,kil->kl", flat[fa] - b.box_c[jb], b.box_axes[jb])
+        excess = np.maximum(np.abs(local) - b.box_half[jb], 0.0)
+        near = np.einsum("kl,kl->k", excess, excess) <= r_flat[fa] ** 2
+        fa, jb = fa[near], jb[near]
+        rows, ia = np.divmod(fa, na)
+        n_cand = len(rows)
+        signed = np.full(n_cand, np.inf)
+        normal = np.zeros((n_cand, 3))
+        pa, pb = np.zeros((n_cand, 3)), np.zeros((n_cand, 3))
+        fcl_pairs = np.zeros(n_cand, dtype=bool)
+        ka, kb = a.kind[ia], b.kind[jb]
+        centre_a = np.einsum("kij,kj->ki", R[rows], a.pos[ia]) + t[rows]  # element origins of a in b
+        sph = ka == _SPHERE
+        for mask, fn in ((sph & (kb == _CONVEX), self._sphere_convex), (sph & (kb == _CYLINDER), self._sphere_cyl)):
+            if mask.any():
+                sel = np.flatnonzero(mask)
+                signed[sel], normal[sel], pa[sel], pb[sel] = fn(centre_a[sel], a.radius[ia[sel]], jb[sel])
+        rest = np.flatnonzero(~(sph & ((kb == _CONVEX) | (kb == _CYLINDER))))
+        if len(rest):
+            keep = np.ones(len(rest), dtype=bool)
+            conv = (ka[rest] == _CYLINDER) & (kb[rest] == _CONVEX)
+            if conv.any():
+                r_sel = rest[conv]
+                ci = b.convex_index[jb[r_sel]]
+                axis = np.einsum("kij,kj->ki", R[rows[r_sel]], a.axis[ia[r_sel]])
+                keep[conv] = ~_cylinder_apart(centre_a[r_sel], axis, a.radius[ia[r_sel]], a.half_length[ia[r_sel]],
+                                              b.normals[ci], b.offsets[ci], b.vertices[ci])
+            for k in rest[keep].tolist():
+                found = self._fcl_depth(R[rows[k]], t[rows[k]], int(ia[k]), int(jb[k]))
+                if found is not None:
+                    signed[k], normal[k] = -found[0], found[1]
+                    pa[k] = found[2]  # fcl's contact position until the witnesses are found
+                    fcl_pairs[k] = True
+        # Deepest overlapping element pair per (row, body pair); the first candidate wins a tie, as in _body_pair.
+        n_b_bodies = len(self.part_b.bodies)
+        pair = a.body[ia] * n_b_bodies + b.body[jb]
+        over = np.flatnonzero(signed < 0.0)
+        order = over[np.lexsort((over, signed[over], pair[over], rows[over]))]
+        key = rows[order] * len(self._pairs) + pair[order]
+        first = order[np.r_[True, key[1:] != key[:-1]]] if len(order) else order
+        out = []
+        for p, (ib_a, ib_b) in enumerate(self._pairs):
+            sel = first[pair[first] == p]
+            hit = np.zeros(m, dtype=bool)
+            depth, nrm = np.zeros(m), np.zeros((m, 3))
+            p_a, p_b = np.zeros((m, 3)), np.zeros((m, 3))
+            for k in sel[fcl_pairs[sel]].tolist():
+                normal[k], pa[k], pb[k] = self._fcl_witnesses(R[rows[k]], t[rows[k]], int(ia[k]), int(jb[k]),
+                                                              float(-signed[k]), normal[k], pa[k])
+            r = rows[sel]
+            hit[r], depth[r], nrm[r], p_a[r], p_b[r] = True, -signed[sel], normal[sel], pa[sel], pb[sel]
+            out.append(PairOverlaps(self.part_a.bodies[ib_a].name, self.part_b.bodies[ib_b].name, hit, depth, nrm,
+                                    p_a, p_b))
+        return tuple(out)
+
+    def _sphere_convex(self, c: Vector, r: Vector, jb: NDArray[np.intp]) -> tuple[Vector, Vector, Vector, Vector]:
+        b = self._b
+        ci = b.convex_index[jb]
+        return sphere_convex(c, r, b.normals[ci], b.offsets[ci], b.faces[ci], b.edges[ci], overlaps_only=True)
+
+    def _sphere_cyl(self, c: Vector, r: Vector, jb: NDArray[np.intp]) -> tuple[Vector, Vector, Vector, Vector]:
+        b = self._b
+        return sphere_cylinder(c, r, b.pos[jb], b.axis[jb], b.radius[jb], b.half_length[jb])
+
+    def _place(self, R: Vector, t: Vector, i: int) -> object:
+        obj = self._moving[i]
+        obj.setTransform(fcl.Transform(R @ self._a.rot[i], R @ self._a.pos[i] + t))
+        return obj
+
+    def _fcl_depth(self, R: Vector, t: Vector, i: int, j: int) -> tuple[float, Vector, Vector] | None:
+        self.n_fcl_calls += 1
+        return _deepest_overlap(self._place(R, t, i), self._fixed[j])
+
+    def _fcl_witnesses(self, R: Vector, t: Vector, i: int, j: int, depth: float, normal: Vector, pos: Vector
+                       ) -> tuple[Vector, Vector, Vector]:
+        """Normal and witness points of an fcl overlap, exactly as :func:`.geometry._body_pair` forms them."""
+        normal = _unit(normal, _Z)
+        pull = _WITNESS_PULL_REL * float(self._a.sphere_r[i] + np.linalg.norm(self._b.box_half[j]))
+        witnesses = _overlap_witnesses(self._place(R, t, i), self._fixed[j], depth, normal, pull)
+        if witnesses is None:
+            witnesses = (pos + 0.5 * depth * normal, pos - 0.5 * depth * normal)
+        return normal, witnesses[0], witnesses[1]

@@ -1,0 +1,31 @@
+"""The drop-rig reference experiment runs beside the master in a forked worker, or in-process: same result."""
+
+from __future__ import annotations
+
+import multiprocessing
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rpsdt_cosim import runner
+from rpsdt_cosim.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_the_forked_and_the_in_process_reference_agree(monkeypatch: pytest.MonkeyPatch) -> None:
+    sc = load_scenario(ROOT / "scenarios" / "droptest.toml", ["run.stop_time_s=0.3"])
+    forked = runner._start_reference(sc)
+    assert not isinstance(forked, runner._Lazy)
+    monkeypatch.setattr(multiprocessing, "get_all_start_methods", lambda: ["spawn"])
+    here = runner._start_reference(sc)
+    assert isinstance(here, runner._Lazy)
+    (trace_f, metrics_f), (trace_h, metrics_h) = forked.result(), here.result()
+    assert metrics_f == metrics_h and metrics_f["first_impact_time_s"] == pytest.approx(0.1716, abs=2e-3)
+    np.testing.assert_array_equal(trace_f.force_n, trace_h.force_n)
+
+
+def test_no_reference_job_for_a_scenario_without_one() -> None:
+    sc = load_scenario(ROOT / "scenarios" / "droptest.toml", ["outputs.reference_experiment=false"])
+    assert runner._start_reference(sc) is None
