@@ -128,6 +128,40 @@ def _same_element(e: Element, f: Element) -> bool:
 # ------------------------------------------------------------------------------------------ closed forms
 
 
+@dataclass(frozen=True, eq=False)
+class _ConvexTables:
+    """Per-polytope constants of :func:`sphere_convex`, computed once (they depend on the shape only).
+
+    ``normals`` (P, F, 3), ``offsets`` (P, F); ``p0``/``d`` (P, E, 3) the edges' start points and directions,
+    ``dd`` (P, E) ``|d|^2``; per (polytope, face) row (P * F): ``normals_flat``, ``faces_flat`` (P * F, Q, 3)
+    and ``out_dir_flat`` (P * F, Q, 3) the in-plane outward normals of the polygon's edges ((next vertex -
+    vertex) x face normal, not unit); ``out_dir_fq`` (P, F * Q, 3) the same per polytope and ``out_lim``
+    (P, F, Q) ``vertex . out_dir``: the polygons' edge half-planes are ``x . out_dir <= out_lim``.
+    """
+
+    normals: Vector
+    offsets: Vector
+    p0: Vector
+    d: Vector
+    dd: Vector
+    normals_flat: Vector
+    faces_flat: Vector
+    out_dir_flat: Vector
+    out_dir_fq: Vector
+    out_lim: Vector
+
+    @staticmethod
+    def build(normals: Vector, offsets: Vector, faces: Vector, edges: Vector) -> _ConvexTables:
+        normals, faces, edges = np.asarray(normals, float), np.asarray(faces, float), np.asarray(edges, float)
+        out_dir = np.cross(np.roll(faces, -1, axis=2) - faces, normals[:, :, None, :])
+        p0 = np.ascontiguousarray(edges[:, :, 0])
+        d = edges[:, :, 1] - p0
+        return _ConvexTables(normals, np.asarray(offsets, float), p0, d, np.einsum("kei,kei->ke", d, d),
+                             normals.reshape(-1, 3), faces.reshape(-1, *faces.shape[2:]),
+                             out_dir.reshape(-1, *out_dir.shape[2:]), out_dir.reshape(len(out_dir), -1, 3),
+                             np.einsum("kfqi,kfqi->kfq", faces, out_dir))
+
+
 def sphere_convex(centre: Vector, radius: Vector, normals: Vector, offsets: Vector, faces: Vector,
                   edges: Vector, overlaps_only: bool = False) -> tuple[Vector, Vector, Vector, Vector]:
     """Signed distance, normal (sphere -> polytope) and witness points of K spheres and K polytopes.
@@ -139,10 +173,21 @@ def sphere_convex(centre: Vector, radius: Vector, normals: Vector, offsets: Vect
     With ``overlaps_only`` a sphere beyond a face plane (``s_max >= r``) gets the positive lower bound
     ``s_max - r`` and no closest point, which a search for overlaps does not need.
     """
-    s = np.einsum("kfi,ki->kf", normals, centre) - offsets
+    centre = np.asarray(centre, dtype=float)
+    tables = _ConvexTables.build(normals, offsets, faces, edges)
+    return _sphere_convex_at(centre, np.asarray(radius, dtype=float), tables, np.arange(len(centre)), overlaps_only)
+
+
+def _sphere_convex_at(centre: Vector, radius: Vector, tab: _ConvexTables, ci: NDArray[np.intp],
+                      overlaps_only: bool) -> tuple[Vector, Vector, Vector, Vector]:
+    """:func:`sphere_convex` of sphere k against polytope ``ci[k]`` of ``tab`` (the shapes gathered only as needed)."""
+    nf = tab.normals.shape[1]
+    # np.take rather than fancy indexing throughout: the same copies, several times faster.
+    s = np.einsum("kfi,ki->kf", np.take(tab.normals, ci, axis=0), centre) - np.take(tab.offsets, ci, axis=0)
     f = np.argmax(s, axis=1)
-    rows = np.arange(len(s))
-    s_max, n_f = s[rows, f], normals[rows, f]
+    s_max = s.max(axis=1)  # = s[rows, f]
+    fi = ci * nf + f  # (polytope, face) row of the *_flat tables
+    n_f = np.take(tab.normals_flat, fi, axis=0)
     # Inside (s_max <= 0): leave through the nearest face; the normal a -> b points back into b.
     normal = -n_f
     point_b = centre - s_max[:, None] * n_f
@@ -151,26 +196,31 @@ def sphere_convex(centre: Vector, radius: Vector, normals: Vector, offsets: Vect
     if len(outside):
         # Outside, but over the nearest plane's face: its projection is the closest point (no point of the
         # polytope is nearer than a plane that bounds it), as set above. Only the others need the full search.
-        fc = faces[outside, f[outside]]
-        out_dir = np.cross(np.roll(fc, -1, axis=1) - fc, n_f[outside, None, :])
-        over_face = np.all(np.einsum("kqi,kqi->kq", point_b[outside, None, :] - fc, out_dir) <= 0.0, axis=1)
+        fo = np.take(fi, outside)
+        fc = np.take(tab.faces_flat, fo, axis=0)
+        over_face = np.all(np.einsum("kqi,kqi->kq", np.take(point_b, outside, axis=0)[:, None, :] - fc,
+                                     np.take(tab.out_dir_flat, fo, axis=0)) <= 0.0, axis=1)
         outside = outside[~over_face]
     if len(outside):
-        c, s_o, nrm, fc, ed = centre[outside], s[outside], normals[outside], faces[outside], edges[outside]
-        proj = c[:, None, :] - s_o[:, :, None] * nrm  # (k, F, 3) on each face plane
-        side = np.roll(fc, -1, axis=2) - fc  # (k, F, Q, 3) polygon edges, counter-clockwise about n
-        out_dir = np.cross(side, nrm[:, :, None, :])  # in-plane outward edge normals
-        in_poly = np.all(np.einsum("kfqi,kfqi->kfq", proj[:, :, None, :] - fc, out_dir) <= 0.0, axis=2)
+        c, s_o, co = np.take(centre, outside, axis=0), np.take(s, outside, axis=0), np.take(ci, outside)
+        proj = c[:, None, :] - s_o[:, :, None] * np.take(tab.normals, co, axis=0)  # (k, F, 3) on each face plane
+        # The projection is inside face f's polygon where (proj - vertex_q) . out_dir_q <= 0 for every edge q;
+        # out_dir lies in the face plane, so proj . out_dir = c . out_dir (to rounding) and the vertex term is
+        # a constant of the shape: one (k, F*Q, 3) @ (k, 3, 1) product instead of (k, F, Q, 3) differences.
+        in_poly = np.all((np.take(tab.out_dir_fq, co, axis=0) @ c[:, :, None]).reshape((*s_o.shape, -1))
+                         <= np.take(tab.out_lim, co, axis=0), axis=2)
         face_d = np.where(in_poly, np.abs(s_o), np.inf)
-        p0, d = ed[:, :, 0], ed[:, :, 1] - ed[:, :, 0]
-        u = np.clip(np.einsum("kei,kei->ke", c[:, None, :] - p0, d) / np.einsum("kei,kei->ke", d, d), 0.0, 1.0)
+        p0, d = np.take(tab.p0, co, axis=0), np.take(tab.d, co, axis=0)
+        u = np.clip(np.einsum("kei,kei->ke", c[:, None, :] - p0, d) / np.take(tab.dd, co, axis=0), 0.0, 1.0)
         q_e = p0 + u[:, :, None] * d
-        edge_d = np.linalg.norm(q_e - c[:, None, :], axis=2)
+        gap = q_e - c[:, None, :]
+        edge_d2 = np.einsum("kei,kei->ke", gap, gap)  # squared: only the nearest edge's root is needed
         idx = np.arange(len(c))
-        fb, eb = np.argmin(face_d, axis=1), np.argmin(edge_d, axis=1)
-        use_face = face_d[idx, fb] <= edge_d[idx, eb]
+        fb, eb = np.argmin(face_d, axis=1), np.argmin(edge_d2, axis=1)
+        best_face, best_edge = face_d[idx, fb], np.sqrt(edge_d2[idx, eb])
+        use_face = best_face <= best_edge
         q = np.where(use_face[:, None], proj[idx, fb], q_e[idx, eb])
-        dist = np.where(use_face, face_d[idx, fb], edge_d[idx, eb])
+        dist = np.where(use_face, best_face, best_edge)
         point_b[outside] = q
         normal[outside] = (q - c) / dist[:, None]
         signed[outside] = dist - radius[outside]
@@ -189,10 +239,15 @@ def sphere_cylinder(centre: Vector, radius: Vector, axis_centre: Vector, axis: V
     z = np.einsum("ki,ki->k", d, axis)
     w = d - z[:, None] * axis
     rho = np.linalg.norm(w, axis=1)
-    # Radial unit vector; on the axis any perpendicular will do (the cylinder's own x, from the axis).
-    perp = np.cross(axis, np.where(np.abs(axis[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]]))
-    w_hat = np.where((rho > 0.0)[:, None], w / np.where(rho > 0.0, rho, 1.0)[:, None],
-                     perp / np.linalg.norm(perp, axis=1)[:, None])
+    # Radial unit vector; on the axis any perpendicular will do (the cylinder's own x, from the axis), formed
+    # only for the rows that need it (rarely any).
+    radial_ok = rho > 0.0
+    w_hat = w / np.where(radial_ok, rho, 1.0)[:, None]
+    if not radial_ok.all():
+        on = np.flatnonzero(~radial_ok)
+        ax_on = axis[on]
+        perp = np.cross(ax_on, np.where(np.abs(ax_on[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]]))
+        w_hat[on] = perp / np.linalg.norm(perp, axis=1)[:, None]
     inside = (rho <= cyl_radius) & (np.abs(z) <= half_length)
     side_gap, cap_gap = cyl_radius - rho, half_length - np.abs(z)
     through_side = side_gap < cap_gap
@@ -281,6 +336,7 @@ class _Elements:
         real = [s for s in placed if s is not None]
         self.convex_index = np.full(len(els), -1)
         self.normals = self.offsets = self.faces = self.edges = self.vertices = np.zeros((0, 0, 3))
+        self.tables: _ConvexTables | None = None  # sphere_convex's constants of the polytopes, if any
         if real:
             nf = max(len(s.normals) for s in real)
             nq = max(s.faces.shape[1] for s in real)
@@ -297,6 +353,7 @@ class _Elements:
             self.edges = np.array([pad(s.edges, ne) for s in real])
             self.vertices = np.array([pad(s.vertices, nv) for s in real])
             self.convex_index[[n for n, s in enumerate(placed) if s is not None]] = np.arange(len(real))
+            self.tables = _ConvexTables.build(self.normals, self.offsets, self.faces, self.edges)
 
 
 class BatchOverlaps:
@@ -323,11 +380,16 @@ class BatchOverlaps:
         self._thin_axes = b.box_axes[cols, :, thin].T  # (3, nb)
         self._thin_c = np.einsum("jk,jk->j", b.box_c, b.box_axes[cols, :, thin])
         self._thin_half = b.box_half[cols, thin]
+        self._slab_reach = self._thin_half[None, :] + self._a.sphere_r[:, None]  # (na, nb) slab half + sphere r
+        self._sphere_c_t = np.ascontiguousarray(self._a.sphere_c.T)  # (3, na)
         self._moving = [fcl.CollisionObject(e.geometry, fcl.Transform()) for body in part_a.bodies
                         for e in body.elements]
         self._fixed = part_b.fcl_objects(Pose())
         nb = len(part_b.bodies)
         self._pairs = [(ia, ib) for ia in range(len(part_a.bodies)) for ib in range(nb)]
+        self._pair_names = tuple((part_a.bodies[ia].name, part_b.bodies[ib].name) for ia, ib in self._pairs)
+        # A sphere's or cylinder's bounding centre is its origin: then the culling's placed centres serve both.
+        self._centres_are_origins = bool(np.array_equal(self._a.sphere_c, self._a.pos))
         self.n_fcl_calls = 0  # fcl collide calls made so far (diagnostics)
 
     def overlaps(self, rotation: Vector, position_m: Vector) -> tuple[PairOverlaps, ...]:
@@ -335,18 +397,58 @@ class BatchOverlaps:
 
         ``rotation`` (m, 3, 3) and ``position_m`` (m, 3) are T_b_a row by row.
         """
+        hit, depth, nrm, p_a, p_b = self.overlaps_stacked(rotation, position_m)
+        return tuple(PairOverlaps(self.part_a.bodies[ib_a].name, self.part_b.bodies[ib_b].name, hit[p], depth[p],
+                                  nrm[p], p_a[p], p_b[p]) for p, (ib_a, ib_b) in enumerate(self._pairs))
+
+    @property
+    def pair_names(self) -> tuple[tuple[str, str], ...]:
+        """``(body_a, body_b)`` of each body pair, in the order of :meth:`overlaps`."""
+        return self._pair_names
+
+    def overlaps_stacked(self, rotation: Vector, position_m: Vector) -> tuple[Vector, Vector, Vector, Vector, Vector]:
+        """:meth:`overlaps` as arrays with a leading body-pair axis (order of :attr:`pair_names`).
+
+        ``hit`` (P, m) bool, ``depth_m`` (P, m), ``normal``, ``point_a_m``, ``point_b_m`` (P, m, 3): what the
+        :class:`PairOverlaps` of :meth:`overlaps` hold, pair by pair (theirs are views of these).
+        """
         a, b = self._a, self._b
         R, t = np.asarray(rotation, dtype=float), np.asarray(position_m, dtype=float)
         m, na = len(t), len(a.sphere_r)
-        sc = np.einsum("mij,nj->mni", R, a.sphere_c) + t[:, None, :]  # (m, na, 3) a's bounding spheres in b
+        # (m, na, 3) a's bounding spheres in b; a batched matmul is several times faster than einsum here.
+        sc = (R @ self._sphere_c_t).transpose(0, 2, 1) + t[:, None, :]
         flat = sc.reshape(-1, 3)
         r_flat = np.tile(a.sphere_r, m)
-        slab = np.abs(flat @ self._thin_axes - self._thin_c) - self._thin_half
-        fa, jb = np.nonzero(slab <= r_flat[:, None])
-        # The bound of _gap_bounds on the survivors: sphere to box, <= 0 (compared squared).
-        local = np.einsum("ki,kil->kl", flat[fa] - b.box_c[jb], b.box_axes[jb])
-        excess = np.maximum(np.abs(local) - b.box_half[jb], 0.0)
-        near = np.einsum("kl,kl->k", excess, excess) <= r_flat[fa] ** 2
+        # Whole-motion pre-cull: a box around each sphere centre's path (half-diagonal `spread`) passes b's
+        # slab wherever a row does (|x . axis - mid . axis| <= |x - mid|); a motion of one pseudostep
+        # leaves a few of b's elements, and the rows are tested against those only. Conservative (the
+        # margin covers rounding), and the survivors keep their (row, a element, b element) order.
+        cols = np.zeros(0, dtype=np.intp)
+        if m:
+            lo, hi = sc.min(axis=0), sc.max(axis=0)
+            mid, spread = 0.5 * (lo + hi), 0.5 * np.sqrt(np.einsum("ni,ni->n", hi - lo, hi - lo))
+            margin = 1e-12 * (1.0 + float(np.abs(mid).max()) + float(np.abs(self._thin_c).max()))
+            reach = np.abs(mid @ self._thin_axes - self._thin_c) <= self._slab_reach + (spread[:, None] + margin)
+            cols = np.flatnonzero(reach.any(axis=0))
+        if len(cols):
+            slab = flat @ self._thin_axes[:, cols]  # |x . axis - c| <= half + r, in place (few temporaries)
+            slab -= self._thin_c[cols]
+            np.abs(slab, out=slab)
+            # Flat indices and divmod: np.nonzero of a 2-D mask is several times slower.
+            fa, j_sub = np.divmod(np.flatnonzero(slab.reshape(m, na, -1) <= self._slab_reach[:, cols]), len(cols))
+            jb = cols[j_sub]
+        else:
+            fa = jb = np.zeros(0, dtype=np.intp)
+        # The bound of _gap_bounds on the survivors: sphere to box, <= 0 (compared squared). np.take gathers
+        # faster than fancy indexing; the box-frame product is written out (einsum is slow on a 3-axis).
+        fk = np.take(flat, fa, axis=0)
+        rel = fk - np.take(b.box_c, jb, axis=0)
+        ax = np.take(b.box_axes, jb, axis=0)
+        local = rel[:, 0:1] * ax[:, 0] + rel[:, 1:2] * ax[:, 1] + rel[:, 2:3] * ax[:, 2]
+        excess = np.abs(local, out=local)
+        excess -= np.take(b.box_half, jb, axis=0)
+        np.maximum(excess, 0.0, out=excess)
+        near = np.einsum("kl,kl->k", excess, excess) <= np.take(r_flat, fa) ** 2
         fa, jb = fa[near], jb[near]
         rows, ia = np.divmod(fa, na)
         n_cand = len(rows)
@@ -355,7 +457,9 @@ class BatchOverlaps:
         pa, pb = np.zeros((n_cand, 3)), np.zeros((n_cand, 3))
         fcl_pairs = np.zeros(n_cand, dtype=bool)
         ka, kb = a.kind[ia], b.kind[jb]
-        centre_a = np.einsum("kij,kj->ki", R[rows], a.pos[ia]) + t[rows]  # element origins of a in b
+        # Element origins of a in b: the bounding-sphere centres already placed, when they are the origins.
+        centre_a = (fk[near] if self._centres_are_origins
+                    else np.einsum("kij,kj->ki", R[rows], a.pos[ia]) + t[rows])
         sph = ka == _SPHERE
         for mask, fn in ((sph & (kb == _CONVEX), self._sphere_convex), (sph & (kb == _CYLINDER), self._sphere_cyl)):
             if mask.any():
@@ -384,25 +488,21 @@ class BatchOverlaps:
         order = over[np.lexsort((over, signed[over], pair[over], rows[over]))]
         key = rows[order] * len(self._pairs) + pair[order]
         first = order[np.r_[True, key[1:] != key[:-1]]] if len(order) else order
-        out = []
-        for p, (ib_a, ib_b) in enumerate(self._pairs):
-            sel = first[pair[first] == p]
-            hit = np.zeros(m, dtype=bool)
-            depth, nrm = np.zeros(m), np.zeros((m, 3))
-            p_a, p_b = np.zeros((m, 3)), np.zeros((m, 3))
-            for k in sel[fcl_pairs[sel]].tolist():
-                normal[k], pa[k], pb[k] = self._fcl_witnesses(R[rows[k]], t[rows[k]], int(ia[k]), int(jb[k]),
-                                                              float(-signed[k]), normal[k], pa[k])
-            r = rows[sel]
-            hit[r], depth[r], nrm[r], p_a[r], p_b[r] = True, -signed[sel], normal[sel], pa[sel], pb[sel]
-            out.append(PairOverlaps(self.part_a.bodies[ib_a].name, self.part_b.bodies[ib_b].name, hit, depth, nrm,
-                                    p_a, p_b))
-        return tuple(out)
+        for k in first[fcl_pairs[first]].tolist():  # each winner's own, so their order does not matter
+            normal[k], pa[k], pb[k] = self._fcl_witnesses(R[rows[k]], t[rows[k]], int(ia[k]), int(jb[k]),
+                                                          float(-signed[k]), normal[k], pa[k])
+        n_p = len(self._pairs)
+        hit = np.zeros((n_p, m), dtype=bool)
+        depth, nrm = np.zeros((n_p, m)), np.zeros((n_p, m, 3))
+        p_a, p_b = np.zeros((n_p, m, 3)), np.zeros((n_p, m, 3))
+        at = (pair[first], rows[first])  # one winner per (pair, row), so plain assignment
+        hit[at], depth[at], nrm[at], p_a[at], p_b[at] = True, -signed[first], normal[first], pa[first], pb[first]
+        return hit, depth, nrm, p_a, p_b
 
     def _sphere_convex(self, c: Vector, r: Vector, jb: NDArray[np.intp]) -> tuple[Vector, Vector, Vector, Vector]:
         b = self._b
-        ci = b.convex_index[jb]
-        return sphere_convex(c, r, b.normals[ci], b.offsets[ci], b.faces[ci], b.edges[ci], overlaps_only=True)
+        assert b.tables is not None  # jb are convex elements, so there are polytopes
+        return _sphere_convex_at(c, r, b.tables, b.convex_index[jb], overlaps_only=True)
 
     def _sphere_cyl(self, c: Vector, r: Vector, jb: NDArray[np.intp]) -> tuple[Vector, Vector, Vector, Vector]:
         b = self._b

@@ -262,38 +262,42 @@ class ProbeDrogueContact:
         else:
             R = np.einsum("mji,mjk->mik", Rd, Rp)
             t = np.einsum("mji,mj->mi", Rd, dp)
-        pairs = self.batch_geometry().overlaps(R, t)
+        batch = self.batch_geometry()
+        hit, depth_all, normal_all, point_a_all, point_b_all = batch.overlaps_stacked(R, t)  # (n_pairs, m, ...)
         # The contacts in order (row, then body pair as _evaluate lists them), with all they need that does
         # not depend on the friction memory: T_drogue_probe, normal, contact point (drogue and probe frame).
-        row, which = np.nonzero(np.array([pair.hit for pair in pairs]).T)  # (m, n_pairs) -> row-major order
+        # (m, n_pairs) -> row-major order; flat indices and divmod, as np.nonzero of a 2-D mask is slow.
+        n_pairs = len(hit)
+        row, which = np.divmod(np.flatnonzero(hit.T), n_pairs)
         start: dict[tuple[str, str], _Anchor] = {a.body_pair: (*a.drogue_point_m, *a.probe_point_m)
                                                  for a in self._state.anchors}
         contact_time = self._state.contact_lab_time_s
         final: dict[tuple[str, str], _Anchor] = {}
         if len(row):
-            depth = np.array([pair.depth_m for pair in pairs])[which, row]
-            normal = np.array([pair.normal for pair in pairs])[which, row]
-            point = 0.5 * (np.array([pair.point_a_m for pair in pairs])[which, row]
-                           + np.array([pair.point_b_m for pair in pairs])[which, row])
-            Rc, tc = R[row], t[row]
+            at = which * m + row  # (pair, row) as a flat index: np.take gathers faster than fancy indexing
+            depth = np.take(depth_all.reshape(-1), at)
+            normal = np.take(normal_all.reshape(-1, 3), at, axis=0)
+            point = 0.5 * (np.take(point_a_all.reshape(-1, 3), at, axis=0)
+                           + np.take(point_b_all.reshape(-1, 3), at, axis=0))
+            Rc, tc = np.take(R, row, axis=0), np.take(t, row, axis=0)
             # T_probe_drogue applied to the point, as Pose.inverse and transform_point form it: R^T c - R^T t.
             point_p = np.einsum("kji,kj->ki", Rc, point) - np.einsum("kji,kj->ki", Rc, tc)
             p = self.params
             k_t, mu = p.tangential_stiffness_n_per_m, p.friction_coefficient
             f_n = p.normal_stiffness_n_per_m * depth
-            data = np.hstack((row[:, None], which[:, None], Rc.reshape(-1, 9), tc, normal, point, point_p,
+            data = np.hstack((row[:, None], Rc.reshape(-1, 9), tc, normal, point, point_p,
                               (mu * f_n)[:, None])).tolist()
-            names = [(pair.body_a, pair.body_b) for pair in pairs]
+            pair_names = batch.pair_names
+            names = [pair_names[w] for w in which.tolist()]  # each contact's body pair, looked up once
             anchors: dict[tuple[str, str], _Anchor] = start
             new = start
             friction: list[tuple[float, float, float]] = []
             current = -1.0
-            for (k, w, r00, r01, r02, r10, r11, r12, r20, r21, r22, tx, ty, tz, nx, ny, nz, cx, cy, cz,
-                 qx, qy, qz, limit) in data:
+            for (k, r00, r01, r02, r10, r11, r12, r20, r21, r22, tx, ty, tz, nx, ny, nz, cx, cy, cz,
+                 qx, qy, qz, limit), name in zip(data, names, strict=True):
                 if k != current:  # a new row: the previous row's anchors, unless a row out of contact came between
                     anchors = start if not advance else new if k == current + 1.0 else {}
                     new, current = {}, k
-                name = names[int(w)]
                 anchor = anchors.get(name)
                 if anchor is None:  # first touch: the spring starts unstretched
                     anchor = (cx, cy, cz, qx, qy, qz)
@@ -313,11 +317,15 @@ class ProbeDrogueContact:
                 friction.append((gx, gy, gz))
             # Forces and moments of all contacts at once, summed per row in the contacts' order.
             f = f_n[:, None] * normal - np.array(friction)
-            np.add.at(wrench, row, np.hstack((f, np.cross(point, f))))
+            # point x f written out (np.cross's own formula, without its axis handling overhead).
+            (px_, py_, pz_), (fx_, fy_, fz_) = point.T, f.T
+            torque = np.column_stack((py_ * fz_ - pz_ * fy_, pz_ * fx_ - px_ * fz_, px_ * fy_ - py_ * fx_))
+            np.add.at(wrench, row, np.hstack((f, torque)))
             np.maximum.at(penetration, row, depth)
             if current == m - 1:
                 final = new
-            for _ in range(len(np.unique(row))):  # summed as the calls one by one would
+            n_rows = 1 + int(np.count_nonzero(row[1:] != row[:-1]))  # rows in contact (row is sorted)
+            for _ in range(n_rows):  # summed as the calls one by one would
                 contact_time += lab_dt_s
         if advance:
             self._state = ProbeDrogueState(tuple(FrictionAnchor(name, (a[0], a[1], a[2]), (a[3], a[4], a[5]))
