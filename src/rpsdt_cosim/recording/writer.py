@@ -25,6 +25,7 @@ from types import TracebackType
 from typing import Any, Literal
 
 import numpy as np
+import orjson
 
 from ..errors import RecordingError, SafetyStop
 from . import _mcapfile
@@ -70,8 +71,12 @@ def _numpy_to_json(obj: object) -> Any:
     raise TypeError(f"{type(obj).__name__} is not JSON serializable")
 
 
-# One compact encoder for every message. It refuses NaN, so a non-finite value takes the slow path
-# (null) instead of producing the token NaN, which is not JSON and which Foxglove cannot parse.
+# Messages are encoded by orjson: 6x (a few floats) to 16x (a hose's 150) faster than the standard
+# library, which formats floats in Python-level repr. orjson writes NaN and infinities as null, as JSON
+# needs (the token NaN is not JSON, and Foxglove cannot parse it), and takes numpy arrays and scalars.
+_ORJSON_OPTIONS = orjson.OPT_SERIALIZE_NUMPY
+# The standard library's compact encoder, for what orjson refuses (non-str keys, non-contiguous arrays).
+# It refuses NaN, so a non-finite value takes _finite_or_none (null) first.
 _encode = json.JSONEncoder(separators=(",", ":"), allow_nan=False, default=_numpy_to_json).encode
 
 
@@ -312,13 +317,9 @@ class RunRecorder:
         if type(log_time_ns) is not int or not 0 <= log_time_ns <= _MAX_LOG_TIME:
             log_time_ns = self._checked_time(topic, log_time_ns)
         try:
-            data = _encode(message).encode()
-        except ValueError:  # a non-finite float (rare, so handled off the fast path)
+            data = orjson.dumps(message, default=_numpy_to_json, option=_ORJSON_OPTIONS)
+        except TypeError:  # orjson.JSONEncodeError: something only the standard library takes, or nothing
             data = self._encode_slowly(topic, log_time_ns, message)
-        except TypeError as exc:
-            raise RecordingError(
-                f"the message on {topic} at log time {log_time_ns} ns is not JSON-serializable: {exc}"
-            ) from exc
         self._pending.append((channel.id, log_time_ns, data, n & 0xFFFFFFFF))
         self._pending_bytes += len(data) + _MESSAGE_OVERHEAD
         if (
@@ -346,7 +347,7 @@ class RunRecorder:
             return _encode(_finite_or_none(message)).encode()
         except (ValueError, TypeError, RecursionError) as exc:
             raise RecordingError(
-                f"the message on {topic} at log time {log_time_ns} ns cannot be encoded as JSON: {exc}"
+                f"the message on {topic} at log time {log_time_ns} ns is not JSON-serializable: {exc}"
             ) from exc
 
     def flush(self) -> None:
