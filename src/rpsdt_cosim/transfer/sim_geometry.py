@@ -352,6 +352,6 @@ class GapBetween:
             from rpsdt_cosim.transfer.specimen import geometry as parts
 
             a, b = self._parts
-            result = parts.distance(a, pose_a @ self.a.offset, b, pose_b @ self.b.offset)
+            result = parts.distance(a, pose_a @ self.a.offset, b, pose_b @ self.b.offset, with_witnesses=False)
             return float(result.signed_distance_m)
         return signed_distance(self.a, pose_a, self.b, pose_b)

@@ -287,10 +287,12 @@ def _gap_bounds(a: _BodyCache, b: _BodyCache) -> Vector:
     return np.asarray(np.linalg.norm(excess, axis=2) - a.sphere_r[:, None])
 
 
-def _body_pair(part_a: Part, ia: int, part_b: Part, ib: int, cutoff_m: float) -> ContactGeometry | None:
+def _body_pair(part_a: Part, ia: int, part_b: Part, ib: int, cutoff_m: float, with_witnesses: bool = True
+               ) -> ContactGeometry | None:
     """Contact geometry of body ``ia`` of a (already placed in b's frame) and body ``ib`` of b.
 
-    None if the bodies are further apart than ``cutoff_m``.
+    None if the bodies are further apart than ``cutoff_m``. Without ``with_witnesses`` an overlap's points are
+    fcl's contact position either side (no extra distance query): for callers that want the depth only.
     """
     a, b = part_a._cache[ia], part_b._cache[ib]
     names = (part_a.bodies[ia].name, part_b.bodies[ib].name)
@@ -306,7 +308,7 @@ def _body_pair(part_a: Part, ia: int, part_b: Part, ib: int, cutoff_m: float) ->
         depth, i, j, normal, pos = best
         normal = _unit(normal, np.array([0.0, 0.0, 1.0]))
         pull = _WITNESS_PULL_REL * float(a.sphere_r[i] + np.linalg.norm(b.box_half[j]))
-        witnesses = _overlap_witnesses(a.moving[i], b.fixed[j], depth, normal, pull)
+        witnesses = _overlap_witnesses(a.moving[i], b.fixed[j], depth, normal, pull) if with_witnesses else None
         if witnesses is None:
             witnesses = (pos + 0.5 * depth * normal, pos - 0.5 * depth * normal)
         return ContactGeometry(*names, -depth, normal, *witnesses)
@@ -356,8 +358,11 @@ def contacts_in_b(part_a: Part, pose_b_a: Pose, part_b: Part, margin_m: float = 
     return tuple(found)
 
 
-def distance_in_b(part_a: Part, pose_b_a: Pose, part_b: Part) -> ContactGeometry:
-    """The closest (or most deeply overlapping) body pair of a and b, vectors in part b's frame."""
+def distance_in_b(part_a: Part, pose_b_a: Pose, part_b: Part, with_witnesses: bool = True) -> ContactGeometry:
+    """The closest (or most deeply overlapping) body pair of a and b, vectors in part b's frame.
+
+    Without ``with_witnesses`` an overlap's points are only fcl's contact position (see :func:`_body_pair`).
+    """
     if part_a is part_b:
         raise TransferError(f"the distance of part '{part_a.name}' to itself is not defined")
     _place_in_b(part_a, pose_b_a)
@@ -365,19 +370,21 @@ def distance_in_b(part_a: Part, pose_b_a: Pose, part_b: Part) -> ContactGeometry
     for ia in range(len(part_a.bodies)):
         for ib in range(len(part_b.bodies)):
             cutoff = math.inf if best is None else best.signed_distance_m
-            c = _body_pair(part_a, ia, part_b, ib, cutoff)
+            c = _body_pair(part_a, ia, part_b, ib, cutoff, with_witnesses)
             if c is not None and (best is None or c.signed_distance_m < best.signed_distance_m):
                 best = c
     assert best is not None  # an infinite cutoff always yields a pair
     return best
 
 
-def distance(part_a: Part, pose_lab_a: Pose, part_b: Part, pose_lab_b: Pose) -> ContactGeometry:
+def distance(part_a: Part, pose_lab_a: Pose, part_b: Part, pose_lab_b: Pose, with_witnesses: bool = True
+             ) -> ContactGeometry:
     """Signed distance, normal (a -> b) and witness points of two parts posed in the lab (T_lab_a, T_lab_b).
 
-    The closest (or most deeply overlapping) pair of bodies; vectors in the lab frame.
+    The closest (or most deeply overlapping) pair of bodies; vectors in the lab frame. Callers after the
+    distance alone skip the witness query of an overlap with ``with_witnesses=False``.
     """
-    c = distance_in_b(part_a, pose_lab_b.inverse() @ pose_lab_a, part_b)
+    c = distance_in_b(part_a, pose_lab_b.inverse() @ pose_lab_a, part_b, with_witnesses)
     return c.transformed(pose_lab_b)
 
 
