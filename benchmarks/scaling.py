@@ -41,12 +41,15 @@ DROPTEST = ROOT / "scenarios" / "droptest.toml"
 
 FREE_FLIGHT = ["substructures.receiver.start.approach_distance=10"]
 FREE_FLIGHT_STOPS_S = (0.5, 2.0)
+# The drop-rig reference experiment runs in a worker beside the run: off, so it cannot share the cores.
+NO_REFERENCE = ["outputs.reference_experiment=false"]
 
 SERIES: dict[str, tuple[Path, str, list[tuple[float, list[str]]]]] = {
     "hose segments": (AAR, "n_seg", [(float(n), [*FREE_FLIGHT, f"substructures.hose.start.n_seg={n}"])
                                      for n in (10, 20, 40)]),
-    "simulated time": (DROPTEST, "stop s", [(t, [f"run.stop_time_s={t}", "steps.h_c=1e-3"]) for t in (0.3, 0.6, 1.2)]),
-    "pseudosteps": (DROPTEST, "h_c ms", [(h, ["run.stop_time_s=0.3", f"steps.h_c={h * 1e-3}"])
+    "simulated time": (DROPTEST, "stop s", [(t, [*NO_REFERENCE, f"run.stop_time_s={t}", "steps.h_c=1e-3"])
+                                            for t in (0.3, 0.6, 1.2)]),
+    "pseudosteps": (DROPTEST, "h_c ms", [(h, [*NO_REFERENCE, "run.stop_time_s=0.3", f"steps.h_c={h * 1e-3}"])
                                          for h in (4.0, 2.0, 1.0, 0.5)]),
 }
 
