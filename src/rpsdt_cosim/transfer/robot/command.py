@@ -18,7 +18,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rpsdt_cosim.errors import KinematicsError
-from rpsdt_cosim.spatial import Pose, PoseBatch, quats_to_matrices
+from rpsdt_cosim.spatial import Pose
+from rpsdt_cosim.transfer.robot import kinematics_batch
 from rpsdt_cosim.transfer.robot.kinematics import RobotModel
 from rpsdt_cosim.transfer.robot.planner import CartesianP2P, cubic_blend
 
@@ -135,29 +136,68 @@ def plan_joint_motion(
     if not (0.0 < speed_fraction <= 1.0):
         raise ValueError(f"speed_fraction must be in (0, 1], got {speed_fraction!r}")
     n_cycles = max(1, math.ceil(path.t_exc_s / cycle_s - _CYCLE_COUNT_SLACK))
-    # Times from the integer cycle count, never a running float sum.
-    times_s = np.arange(n_cycles + 1, dtype=float) * cycle_s
+    times_s, profile = _timing(n_cycles, cycle_s, path.t_exc_s, path.orientation_profile)
     q0 = np.asarray(q_start, dtype=float)
-    q_ref = None if per_cycle_ik else _invert_batch(robot, path, times_s, q0)
+    q_ref = None if per_cycle_ik else _invert_batch(robot, path, profile, q0)
     if q_ref is None:
         q_ref = _invert(robot, path, times_s, q0)
-    v_ff = np.diff(q_ref, axis=0) / cycle_s
-    _check_start(robot, q_ref[0], np.asarray(q_start, dtype=float), cycle_s, speed_fraction)
+    v_ff = (q_ref[1:] - q_ref[:-1]) / cycle_s
+    _check_start(robot, q_ref[0], q0, cycle_s, speed_fraction)
     _check_positions(robot, q_ref, times_s)
     _check_speeds(robot, v_ff, times_s, path.t_exc_s, speed_fraction)
     return JointMotionPlan(times_s, q_ref, v_ff, cycle_s)
 
 
-def _invert_batch(robot: RobotModel, path: CartesianP2P, times_s: Vector, q_start: Vector) -> Vector | None:
+# (n_cycles, cycle_s, t_exc_s, orientation profile) -> (times_s, profile): every pseudostep of a test has
+# the same timing, so its cycle times and path fractions are formed once (read-only, shared by the plans).
+_TIMINGS: dict[tuple[int, float, float, str], tuple[Vector, Vector]] = {}
+
+
+def _timing(n_cycles: int, cycle_s: float, t_exc_s: float, orientation: str) -> tuple[Vector, Vector]:
+    """Cycle times (K+1,) (s) and the path fractions (K+1, 2) ``[sigma, s]`` at them, kept per timing."""
+    key = (n_cycles, cycle_s, t_exc_s, orientation)
+    cached = _TIMINGS.get(key)
+    if cached is None:
+        # Times from the integer cycle count, never a running float sum.
+        times_s = np.arange(n_cycles + 1, dtype=float) * cycle_s
+        tau = np.clip(times_s / t_exc_s, 0.0, 1.0)
+        sigma = cubic_blend(tau)
+        # The offsets from the start are linear in the translation and orientation fractions of the path.
+        profile = np.stack([sigma, tau if orientation == "linear" else sigma], axis=1)
+        times_s.flags.writeable = False
+        profile.flags.writeable = False
+        if len(_TIMINGS) > 64:  # a test uses one or two; never let it grow without bound
+            _TIMINGS.clear()
+        cached = _TIMINGS[key] = (times_s, profile)
+    return cached
+
+
+def _invert_batch(robot: RobotModel, path: CartesianP2P, profile: Vector, q_start: Vector) -> Vector | None:
     """All cycles' inverse kinematics at once, or None if :meth:`RobotModel.ik_batch` cannot vouch for them."""
-    positions, quats = path.sample(times_s)
+    positions, quats = path.sample_fractions(profile[:, 0], profile[:, 1])
     # The last cycle is the exact target, as in _invert (sample() already returns it bit for bit).
     positions[-1], quats[-1] = path.target.position_m, path.target.quat_wxyz
-    # The offsets from the start are linear in the translation and orientation fractions of the path.
-    tau = np.clip(times_s / path.t_exc_s, 0.0, 1.0)
-    sigma = cubic_blend(tau)
-    profile = np.stack([sigma, tau if path.orientation_profile == "linear" else sigma], axis=1)
-    return robot.ik_batch(PoseBatch(quats_to_matrices(quats), positions), q_start, profile)
+    return kinematics_batch.ik_batch_columns(robot, _rotation_columns(quats), positions.T, q_start, profile)
+
+
+# The rotation matrix of a unit quaternion (w, x, y, z), by columns (R00, R10, R20, R01, ...): entry
+# base + scale * (q_i q_j + sign q_k q_l) with the products indexed 4 i + j, the very operations of
+# quats_to_matrices (1 - 2 (y y + z z), 2 (x y + w z), ...), so the same numbers from a few calls.
+_R_FIRST = np.array([10, 6, 7, 6, 5, 11, 7, 11, 5])
+_R_SECOND = np.array([15, 3, 2, 3, 15, 1, 2, 1, 10])
+_R_SIGN = np.array([1.0, 1.0, -1.0, -1.0, 1.0, 1.0, 1.0, -1.0, 1.0])[:, None]
+_R_SCALE = np.array([-2.0, 2.0, 2.0, 2.0, -2.0, 2.0, 2.0, 2.0, -2.0])[:, None]
+_R_BASE = np.array([1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0])[:, None]
+
+
+def _rotation_columns(quats_wxyz: Vector) -> Vector:
+    """Rotation matrices of unit quaternions (m, 4) as columns (3, 3, m) (column, component, row), the
+    layout :func:`.kinematics_batch.ik_batch_columns` takes."""
+    qT = quats_wxyz.T
+    products = (qT[:, None, :] * qT[None, :, :]).reshape(16, -1)
+    pairs = products[_R_FIRST] + _R_SIGN * products[_R_SECOND]
+    columns: Vector = (_R_BASE + _R_SCALE * pairs).reshape(3, 3, -1)
+    return columns
 
 
 def _invert(robot: RobotModel, path: CartesianP2P, times_s: Vector, q_start: Vector) -> Vector:
@@ -212,6 +252,8 @@ def _check_positions(robot: RobotModel, q_ref: Vector, times_s: Vector) -> None:
 
 def _check_speeds(robot: RobotModel, v_ff: Vector, times_s: Vector, t_exc_s: float, speed_fraction: float) -> None:
     ratio = np.abs(v_ff) / (robot.v_max * speed_fraction)
+    if float(ratio.max()) <= 1.0:  # the usual case: no need to find where the worst one is
+        return
     k, j = (int(i) for i in np.unravel_index(int(np.argmax(ratio)), ratio.shape))
     worst = float(ratio[k, j])
     if worst > 1.0:

@@ -10,11 +10,12 @@ single-thread rule applies.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
+from scipy.linalg import lapack
 
 from rpsdt_cosim.spatial import PoseBatch
 
@@ -28,6 +29,7 @@ _MIXED_COLUMNS = ((1, 2), (2, 0), (0, 1))
 # room to spare. It certifies a batch-solved motion free of singularities from the seed's sigma alone.
 _SIGMA_LIPSCHITZ = 50.0
 _BATCH_IK_ITERATIONS = 8
+_dgesv: Any = lapack.dgesv
 
 
 def _snapped(values: ArrayLike) -> Vector:
@@ -95,15 +97,42 @@ def fk_batch(robot: RobotModel, q: ArrayLike) -> PoseBatch:
         poses = [robot.fk(row) for row in Q]
         return PoseBatch(np.array([p.rotation for p in poses]).reshape(m, 3, 3),
                          np.array([p.position_m for p in poses]).reshape(m, 3))
+    cols, p = _fk_columns(robot, Q.T)
+    # (column, component, configuration) -> (configuration, component, column)
+    return PoseBatch(np.ascontiguousarray(cols.transpose(2, 1, 0)), np.ascontiguousarray(p.T))
+
+
+def _fk_columns(robot: RobotModel, QT: Vector) -> tuple[Vector, Vector]:
+    """The rotation's columns (3, 3, m) (column, component, configuration) and the TCP position (3, m)
+    at the joint angles ``QT`` (n, m), the layout :func:`ik_batch` iterates in."""
+    if robot._chain is None:
+        poses = fk_batch(robot, QT.T)
+        return poses.rotation.transpose(2, 1, 0), poses.position_m.T
+    m = QT.shape[1]
     # cols[a] is column a of the rotation and p the frame origin, as (3, m): component by configuration.
     # numpy's cost here is per call, not per row, and a (m,) factor broadcasts fastest over that layout;
     # one cos and one sin for all joints, and no product with a zero.
-    cos_q, sin_q = np.cos(Q.T), np.sin(Q.T) * robot._axis_signs[:, None]
-    cols = [np.zeros((3, m)) for _ in range(3)]
-    for a in range(3):
-        cols[a][a] = 1.0
+    cos_q, sin_q = np.cos(QT), np.sin(QT) * robot._axis_signs[:, None]
+    frame = np.zeros((3, 3, m))
+    chain = robot._chain
+    first_axis, _, t_first, R_first = chain[0]
+    if first_axis >= 0 and not np.any(t_first) and R_first is None:
+        # The first joint turns the base frame itself: its columns are c and +-s, no products needed
+        # (c * 1 + s * 0 is c exactly).
+        j, k = _MIXED_COLUMNS[first_axis]
+        frame[first_axis, first_axis] = 1.0
+        frame[j, j] = frame[k, k] = cos_q[0]
+        frame[j, k] = sin_q[0]
+        np.negative(sin_q[0], out=frame[k, j])
+        start = 1
+    else:
+        for a in range(3):
+            frame[a, a] = 1.0
+        start = 0
+    cols = [frame[0], frame[1], frame[2]]
     p = np.zeros((3, m))
-    for i, (axis, _sign, t, R_fixed) in enumerate(robot._chain):
+    for i in range(start, len(chain)):
+        axis, _sign, t, R_fixed = chain[i]
         for a in range(3):
             if t[a] != 0.0:
                 p += cols[a] * t[a]
@@ -114,8 +143,14 @@ def fk_batch(robot: RobotModel, q: ArrayLike) -> PoseBatch:
         c, s = cos_q[i], sin_q[i]
         j, k = _MIXED_COLUMNS[axis]
         cols[j], cols[k] = c * cols[j] + s * cols[k], c * cols[k] - s * cols[j]
-    # (column, component, configuration) -> (configuration, component, column)
-    return PoseBatch(np.ascontiguousarray(np.stack(cols).transpose(2, 1, 0)), np.ascontiguousarray(p.T))
+    return np.array(cols), p  # np.array: a third of np.stack's overhead on three arrays
+
+
+# Column orders of the reached rotation that _column_residual pairs with the target's: the two halves of
+# the skew part of R_target R^T, then the diagonal (the trace).
+_PAIRED = np.array([[1, 2, 0], [2, 0, 1], [0, 1, 2]])
+# ... and the target's columns they pair with.
+_TARGET_PAIRED = np.array([[2, 0, 1], [1, 2, 0], [0, 1, 2]])
 
 
 def ik_batch(
@@ -135,31 +170,49 @@ def ik_batch(
     above ``min_singular_value`` along the motion. Otherwise None: solve row by row with :meth:`RobotModel.ik`,
     whose errors say what is wrong.
     """
+    columns = np.ascontiguousarray(np.asarray(targets.rotation, dtype=float).transpose(2, 1, 0))
+    positions = np.ascontiguousarray(np.asarray(targets.position_m, dtype=float).T)
+    return ik_batch_columns(robot, columns, positions, q_seed, profile)
+
+
+def ik_batch_columns(
+    robot: RobotModel, columns: Vector, positions: Vector, q_seed: ArrayLike, profile: ArrayLike | None = None
+) -> Vector | None:
+    """:func:`ik_batch` for targets given as rotation columns (3, 3, m) (column, component, target) and
+    positions (3, m): the layout the iteration works in, so a planner that forms it directly skips a copy.
+    The iteration keeps the joints as (n, m), which is the layout :func:`_fk_columns` wants."""
     opts = robot.ik_options
-    seed = np.clip(robot._check_q(q_seed, "q_seed"), robot.q_min, robot.q_max)
+    # np.clip, without its wrapper's overhead (the angles are checked finite)
+    seed = np.minimum(np.maximum(robot._check_q(q_seed, "q_seed"), robot.q_min), robot.q_max)
     J0 = robot.jacobian(seed)  # also leaves the seed's TCP placement in data.oMf
     sigma0 = robot._sigma_min(J0)
     if sigma0 < opts.min_singular_value:
         return None
-    J0_inv_T = np.linalg.inv(J0).T
+    # LAPACK directly (numpy's wrapper costs more than the 6x6 solve): the same gesv numpy's inv calls.
+    _, _, J0_inv, info = _dgesv(J0, robot._eye)
+    if info != 0:
+        return None
+    # The targets' columns in the orders the residual pairs with the reached ones (_PAIRED), formed once.
+    targets = (columns[:, _TARGET_PAIRED], positions)
     placement = robot._data.oMf[robot._tcp_id]
-    at_seed = PoseBatch(np.array(placement.rotation)[None], np.array(placement.translation)[None])
-    err = _batch_residual(targets, at_seed)
+    err = _column_residual(targets, np.array(placement.rotation).T[:, :, None],
+                           np.array(placement.translation)[:, None])
     if err is None:
         return None
-    q = seed + err @ J0_inv_T
+    q = seed[:, None] + J0_inv @ err
     if profile is not None:
-        predicted = _fitted_residual(robot, targets, q, np.asarray(profile, dtype=float))
+        predicted = _fitted_residual(robot, columns, positions, q, np.asarray(profile, dtype=float))
         if predicted is not None:
-            q += predicted @ J0_inv_T
+            q += J0_inv @ predicted
     previous = math.inf
     for _ in range(_BATCH_IK_ITERATIONS):
-        err = _batch_residual(targets, fk_batch(robot, q))
+        err = _column_residual(targets, *_fk_columns(robot, q))
         if err is None:
             return None
-        err_p = float(np.sqrt(np.max(np.einsum("ij,ij->i", err[:, :3], err[:, :3]))))
-        err_r = float(np.sqrt(np.max(np.einsum("ij,ij->i", err[:, 3:], err[:, 3:]))))
-        step = err @ J0_inv_T
+        # Largest squared position and rotation error over the rows, both from one sum and one max.
+        worst = (err * err).reshape(2, 3, -1).sum(axis=1).max(axis=1)
+        err_p, err_r = math.sqrt(float(worst[0])), math.sqrt(float(worst[1]))
+        step = J0_inv @ err
         if err_p <= opts.tol_position_m and err_r <= opts.tol_rotation_rad:
             q += step  # verified within tolerance; the chord step shrinks the residual by ~|q - seed| more
             break
@@ -170,9 +223,10 @@ def ik_batch(
         previous = size
     else:
         return None
-    if np.any(q < robot.q_min) or np.any(q > robot.q_max):
+    rows = np.ascontiguousarray(q.T)
+    if (rows < robot.q_min).any() or (rows > robot.q_max).any():
         return None
-    return q if _clear_of_singularities(robot, q, seed, sigma0) else None
+    return rows if _clear_of_singularities(robot, rows, seed, sigma0) else None
 
 
 def _clear_of_singularities(robot: RobotModel, q: Vector, seed: Vector, sigma0: float) -> bool:
@@ -190,30 +244,33 @@ def _clear_of_singularities(robot: RobotModel, q: Vector, seed: Vector, sigma0: 
     return bool(np.all(np.max(sigma[None, :] - _SIGMA_LIPSCHITZ * reach, axis=1) >= threshold))
 
 
-def _fitted_residual(robot: RobotModel, targets: PoseBatch, q: Vector, profile: Vector) -> Vector | None:
-    """The residual at every row of ``q``, fitted as a quadratic form of ``profile`` from a few rows.
+def _fitted_residual(
+    robot: RobotModel, columns: Vector, positions: Vector, q: Vector, profile: Vector
+) -> Vector | None:
+    """The residual (6, m) at every column of ``q`` (n, m), fitted as a quadratic form of ``profile`` from a
+    few rows.
 
     After one chord step from the seed the residual is ``-H(dq, dq) / 2`` to third order, with ``dq``
     linear in the profile parameters: a quadratic in them, so a handful of rows fixes its coefficients.
     """
     m = profile.shape[0]
     rows = sorted({round(f * (m - 1)) for f in (0.25, 0.5, 0.75, 1.0)} | {m - 2} - {0})
-    fit = _quadratic_fit(robot, profile, rows)
-    if fit is None:
+    fit_T = _quadratic_fit(robot, profile, rows)
+    if fit_T is None:
         return None
-    measured = np.empty((len(rows), 6))
+    measured = np.empty((6, len(rows)))
     model, data, frame = robot._model, robot._data, robot._tcp_id
     for n, row in enumerate(rows):
-        pin.forwardKinematics(model, data, q[row])
+        pin.forwardKinematics(model, data, q[:, row])
         placement = pin.updateFramePlacement(model, data, frame)
-        measured[n, :3] = targets.position_m[row] - placement.translation
-        measured[n, 3:] = pin.log3(targets.rotation[row] @ placement.rotation.T)
-    fitted: Vector = fit @ measured
+        measured[:3, n] = positions[:, row] - placement.translation
+        measured[3:, n] = pin.log3(columns[:, :, row].T @ placement.rotation.T)
+    fitted: Vector = measured @ fit_T
     return fitted
 
 
 def _quadratic_fit(robot: RobotModel, profile: Vector, rows: list[int]) -> Vector | None:
-    """``F`` (m, len(rows)) with ``F @ y[rows]`` the least-squares quadratic form in ``profile`` through
+    """``F^T`` (len(rows), m) with ``F @ y[rows]`` the least-squares quadratic form in ``profile`` through
     the values ``y`` at ``rows``. The same for every pseudostep of a test (it depends on t_exc, the
     cycle and the orientation profile only), so it is kept."""
     key = (profile.shape, profile.tobytes(), tuple(rows))
@@ -224,34 +281,40 @@ def _quadratic_fit(robot: RobotModel, profile: Vector, rows: list[int]) -> Vecto
         if len(rows) < len(pairs) or profile.shape[0] < 3:
             return None
         design = np.stack([profile[:, i] * profile[:, j] for i, j in pairs], axis=1)
-        fit = design @ np.linalg.pinv(design[rows], rcond=1e-12)
+        fit = np.ascontiguousarray((design @ np.linalg.pinv(design[rows], rcond=1e-12)).T)
         if len(robot._fits) > 64:  # a test uses one or two; never let it grow without bound
             robot._fits.clear()
         robot._fits[key] = fit
     return fit
 
 
-def _batch_residual(targets: PoseBatch, reached: PoseBatch) -> Vector | None:
-    """``[p_target - p; log(R_target R^T)]`` (m, 6) as :meth:`RobotModel._newton` forms it, or None past 120 deg.
+def _column_residual(targets: tuple[Vector, Vector], cols: Vector, p: Vector) -> Vector | None:
+    """``[p_target - p; log(R_target R^T)]`` (6, m) as :meth:`RobotModel._newton` forms it, or None past
+    120 deg, for reached columns ``cols`` (3, 3, m or 1) and positions ``p`` (3, m or 1).
 
-    ``reached`` has a row per target, or one row for all of them.
+    ``targets`` are the target columns (3, 3, 3, m) (column, order, component, target) in the orders of
+    ``_PAIRED`` and the positions (3, m). With ``M = R_target R^T``, ``M[a, b] = sum_c Rt[a, c] R[b, c]``:
+    the skew part ``M[2,1] - M[1,2]``, ... is a difference of two sums over ``c`` of reordered column
+    products, and the trace a third; one product and one sum form all three, the nine entries never.
     """
-    err = np.empty((len(targets), 6))
-    err[:, :3] = targets.position_m - reached.position_m
-    M = targets.rotation @ np.swapaxes(reached.rotation, 1, 2)
-    v = err[:, 3:]
-    v[:, 0], v[:, 1], v[:, 2] = M[:, 2, 1] - M[:, 1, 2], M[:, 0, 2] - M[:, 2, 0], M[:, 1, 0] - M[:, 0, 1]
+    paired, positions = targets
+    err = np.empty((6, positions.shape[1]))
+    np.subtract(positions, p, out=err[:3])
+    sums = (paired * cols[:, _PAIRED]).sum(axis=0)  # (order, component, target)
+    v = err[3:]
+    np.subtract(sums[0], sums[1], out=v)
     v *= 0.5  # sin(angle) times the axis
-    sin2 = np.einsum("ij,ij->i", v, v)
-    if float(sin2.max()) < 1e-8 and float(np.min(M[:, 0, 0] + M[:, 1, 1] + M[:, 2, 2])) > 0.0:
+    sin2 = np.einsum("im,im->m", v, v)
+    trace = sums[2].sum(axis=0)
+    if float(sin2.max()) < 1e-8 and float(trace.min()) > 0.0:
         # Below 1e-4 rad (and not near a half turn): angle / sin(angle) = 1 + s^2/6 + 3 s^4/40 to 1e-22.
-        v *= (1.0 + sin2 * (1.0 / 6.0 + sin2 * (3.0 / 40.0)))[:, None]
+        v *= 1.0 + sin2 * (1.0 / 6.0 + sin2 * (3.0 / 40.0))
         return err
-    cos_angle = 0.5 * (M[:, 0, 0] + M[:, 1, 1] + M[:, 2, 2] - 1.0)
+    cos_angle = 0.5 * (trace - 1.0)
     if float(cos_angle.min()) < -0.5:  # not a warm-started residual: leave it to _newton
         return None
     sin_angle = np.sqrt(sin2)
     angle = np.arctan2(sin_angle, cos_angle)
     # angle / sin(angle) -> 1 at zero: the rotation vector is then v itself.
-    v *= np.divide(angle, sin_angle, out=np.ones_like(angle), where=sin_angle > 1e-300)[:, None]
+    v *= np.divide(angle, sin_angle, out=np.ones_like(angle), where=sin_angle > 1e-300)
     return err

@@ -186,10 +186,18 @@ class CartesianP2P:
         ``w < 0`` after a half turn); ``Pose`` canonicalises them.
         """
         tau = np.atleast_1d(self._tau(times_s))
-        s, _ = self._s_and_rate(tau)
+        sigma = cubic_blend(tau)
+        return self.sample_fractions(sigma, tau if self.orientation_profile == "linear" else sigma)
+
+    def sample_fractions(self, sigma: Vector, s: Vector) -> tuple[Vector, Vector]:
+        """:meth:`sample` from the translation fractions ``sigma = cubic_blend(tau)`` (N,) and orientation
+        fractions ``s`` (N,) of the times, which depend on ``t_exc_s`` and the profile only, so a planner
+        that replans the same timing keeps them."""
         quats = self._slerp(s)
         quats[s >= 1.0] = self._q1  # the exact target at and after t_exc
-        return self._positions(tau), quats
+        col = sigma[:, None]
+        # As _positions: a convex combination, so the ends are the given positions bit for bit.
+        return (1.0 - col) * self.start.position_m + col * self.target.position_m, quats
 
     def reversed(self) -> CartesianP2P:
         """The same motion from ``target`` back to ``start``."""
