@@ -18,13 +18,10 @@ import re
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 from rpsdt_cosim.master.history import RunHistory
+from rpsdt_cosim.report._mpl import pyplot
 from rpsdt_cosim.report.summary import contact_phases
 from rpsdt_cosim.scenario.model import Scenario
 
@@ -137,6 +134,7 @@ def _in_coupling(tip_in_drogue: np.ndarray) -> bool:
 
 def aar_figures(sc: Scenario, history: RunHistory, out_dir: Path) -> list[Path]:
     """Figs. 8-10 of the paper and the hose shape through the run."""
+    plt = pyplot()
     out_dir.mkdir(parents=True, exist_ok=True)
     s = AarSeries(sc, history)
     written = []
@@ -201,5 +199,5 @@ def aar_figures(sc: Scenario, history: RunHistory, out_dir: Path) -> list[Path]:
 def _save(fig: Any, path: Path) -> Path:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
-    plt.close(fig)
+    pyplot().close(fig)
     return path

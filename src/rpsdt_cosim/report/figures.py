@@ -6,13 +6,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")  # files only: runs on machines without a display
-import matplotlib.pyplot as plt
 import numpy as np
 
 from rpsdt_cosim.master.history import RunHistory
+from rpsdt_cosim.report._mpl import pyplot
 from rpsdt_cosim.report.summary import contact_phases
 
 
@@ -43,6 +40,7 @@ def _pseudo_arrays(history: RunHistory) -> tuple[np.ndarray, np.ndarray, np.ndar
 def droptest_figures(history: RunHistory, z_series: np.ndarray, out_dir: Path,
                      reference: ReferenceTrace | None = None) -> list[Path]:
     """Write fig7a_trajectory.png, fig7b_first_impact_force.png, fig7c_force_deformation.png."""
+    plt = pyplot()
     out_dir.mkdir(parents=True, exist_ok=True)
     t = history.time_array()
     written = []
@@ -104,6 +102,7 @@ def droptest_figures(history: RunHistory, z_series: np.ndarray, out_dir: Path,
 
 def generic_figures(history: RunHistory, out_dir: Path) -> list[Path]:
     """Every recorded output of every substructure against time, and the contact wrench."""
+    plt = pyplot()
     out_dir.mkdir(parents=True, exist_ok=True)
     t = history.time_array()
     written = []
