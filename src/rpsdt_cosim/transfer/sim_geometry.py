@@ -352,6 +352,7 @@ class GapBetween:
             from rpsdt_cosim.transfer.specimen import geometry as parts
 
             a, b = self._parts
-            result = parts.distance(a, pose_a @ self.a.offset, b, pose_b @ self.b.offset, with_witnesses=False)
-            return float(result.signed_distance_m)
+            # Measured in b's frame, and only the distance: no witness query, no result mapped to the lab.
+            pose_b_a = (pose_b @ self.b.offset).inverse() @ (pose_a @ self.a.offset)
+            return float(parts.distance_in_b(a, pose_b_a, b, with_witnesses=False).signed_distance_m)
         return signed_distance(self.a, pose_a, self.b, pose_b)

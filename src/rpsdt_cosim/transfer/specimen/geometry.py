@@ -284,7 +284,7 @@ def _gap_bounds(a: _BodyCache, b: _BodyCache) -> Vector:
     d = a.sphere_c_in_b[:, None, :] - b.box_c[None, :, :]
     local = np.einsum("mnk,nkl->mnl", d, b.box_axes)
     excess = np.maximum(np.abs(local) - b.box_half[None, :, :], 0.0)
-    return np.asarray(np.linalg.norm(excess, axis=2) - a.sphere_r[:, None])
+    return np.asarray(np.sqrt(np.einsum("mnk,mnk->mn", excess, excess)) - a.sphere_r[:, None])
 
 
 def _body_pair(part_a: Part, ia: int, part_b: Part, ib: int, cutoff_m: float, with_witnesses: bool = True
