@@ -252,7 +252,7 @@ class Master:
             msg: dict[str, Any] = {"t": t}
             msg.update(zip(sub.recorded_names, sub.values, strict=True))
             self.recorder.write(f"/substructure/{name}", t_ns, msg)
-        wrench = self._wrench_b.as_array().tolist()
+        wrench = [0.0] * 6 if self._wrench_is_zero else self._wrench_b.as_array().tolist()
         self.recorder.write("/contact", t_ns, {"t": t, "phase": st.phase, "gap_m": st.gap_m,
                                                "contact_index": st.n_contact_phases, "wrench_b_sim": wrench})
         self.history.add_sample(t, values, st.gap_m, wrench, st.phase)
@@ -296,48 +296,56 @@ class Master:
         return early
 
     def _coast(self, progress_every: int) -> bool:
-        """Fixed free steps of h_s in one tight loop while only stepping happens; True if it took any.
+        """Fixed free steps of h_s in one tight loop while the phase stays free; True if it took any.
 
-        A step coasts when the regular pass would do nothing else with it: the last measured gap, less how
-        far the (translating) bodies moved since, still clears the near-contact band, and no record,
-        progress report or the stop time falls on it; those steps are left to the regular pass. The
-        flags, time arithmetic and counters are the regular pass's, so the run is the same to the bit.
+        Each step is what the regular pass would make of it: the gap is the last measured gap less how far
+        the (translating) bodies moved since, unless that bound no longer clears the near-contact band or
+        a record is due, when it is measured and the step recorded as the regular pass does. The loop
+        leaves the pass to the regular one at a measured gap that is not free, before a progress report
+        and before the stop time. Flags, time arithmetic and counters are the regular pass's, so the run
+        is the same to the bit.
         """
         st, sc, query = self.state, self.sc, self._query
         if query is None:
             return False
         h_s = sc.steps.h_s_ticks
-        n = min((sc.stop_ticks - st.ticks) // h_s - 1, sc.record_every - 1 - self._steps_since_record)
+        n = (sc.stop_ticks - st.ticks) // h_s - 1
         if self.progress is not None:
             n = min(n, progress_every - 1 - st.n_steps % progress_every)
         if n <= 0:
             return False
         self._set_contact_flags(False)
         g_q, (ax, ay, az), (bx, by, bz) = query
-        clear, sqrt = self._skip_above_m, math.sqrt
+        clear, sqrt, every = self._skip_above_m, math.sqrt, sc.record_every
         origin_a, origin_b = self._body_a.origin_m, self._body_b.origin_m
         steppers = [sub.step for sub in self._sub_list]
         readers = [sub.refresh for sub in self._sub_list]
         h = ticks_to_seconds(h_s)
-        ticks, bound = st.ticks, st.gap_m
-        for taken in range(1, n + 1):
+        ticks, n_steps, since_record, gap = st.ticks, st.n_steps, self._steps_since_record, st.gap_m
+        for _ in range(n):
             t = ticks_to_seconds(ticks)
             for step in steppers:
                 step(t, h)
             for read in readers:
                 read()
             ticks += h_s
+            n_steps += 1
             (cx, cy, cz), (dx, dy, dz) = origin_a(), origin_b()
             bound = g_q - sqrt((cx - ax) ** 2 + (cy - ay) ** 2 + (cz - az) ** 2) \
                 - sqrt((dx - bx) ** 2 + (dy - by) ** 2 + (dz - bz) ** 2)
-            if bound <= clear:  # this step's gap must be measured: finish it as the regular pass does
-                st.ticks, st.n_steps = ticks, st.n_steps + taken
-                self._steps_since_record += taken - 1
-                st.gap_m, _ = self._measure_gap(exact=True)
-                self._record(force=self._classify(st.gap_m) != FREE)
+            if bound > clear and since_record + 1 < every:
+                since_record, gap = since_record + 1, bound
+                continue
+            # The gap is measured (the bound closed in, or a record is due) and the step recorded.
+            st.ticks, st.n_steps, self._steps_since_record = ticks, n_steps, since_record
+            st.gap_m, _ = self._measure_gap(exact=True)
+            free = self._classify(st.gap_m) == FREE
+            self._record(force=not free)
+            if not free or self._query is None:
                 return True
-        st.ticks, st.n_steps, st.gap_m = ticks, st.n_steps + n, bound
-        self._steps_since_record += n
+            since_record, gap = self._steps_since_record, st.gap_m
+            g_q, (ax, ay, az), (bx, by, bz) = self._query
+        st.ticks, st.n_steps, st.gap_m, self._steps_since_record = ticks, n_steps, gap, since_record
         return True
 
     def _try_long_step(self, step: int) -> bool:
