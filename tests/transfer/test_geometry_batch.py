@@ -24,14 +24,8 @@ import pytest
 
 from rpsdt_cosim.spatial import Pose, quat_from_axis_angle
 from rpsdt_cosim.transfer.specimen import geometry as g
-from rpsdt_cosim.transfer.specimen.geometry_batch import (
-    BatchOverlaps,
-    ConvexShape,
-    _cylinder_apart,
-    drogue_convex_shapes,
-    sphere_convex,
-    sphere_cylinder,
-)
+from rpsdt_cosim.transfer.specimen.closed_forms import cylinder_apart, sphere_convex, sphere_cylinder
+from rpsdt_cosim.transfer.specimen.geometry_batch import BatchOverlaps, ConvexShape, drogue_convex_shapes
 
 LAB = g.AAR_LAB_SCALE
 R_TIP = 0.5 * g.NOZZLE_TIP_DIAMETER_M * LAB
@@ -316,7 +310,7 @@ def test_the_separating_planes_never_dismiss_an_overlapping_shaft() -> None:
                     fcl.CollisionRequest(num_max_contacts=4, enable_contact=True), result)
         depths[n] = max((c.penetration_depth for c in result.contacts), default=0.0)
         centres[n], axes[n] = centre, axis
-    apart = _cylinder_apart(centres, axes, np.full(k, radius), np.full(k, half),
+    apart = cylinder_apart(centres, axes, np.full(k, radius), np.full(k, half),
                             np.broadcast_to(shape.normals, (k, 6, 3)), np.broadcast_to(shape.offsets, (k, 6)),
                             np.broadcast_to(shape.vertices, (k, 8, 3)))
     overlapping = depths > 1e-6

@@ -8,9 +8,9 @@ gives: the deepest overlapping element pair, its depth, unit normal (a -> b) and
 
 * Culling: every element bounding sphere of a, placed in b's frame for every row, against every
   element bounding box of b -- the bound of :func:`.geometry._gap_bounds`, as one matrix product.
-* Closed forms, exact to rounding, over the surviving (row, element pair) set: a sphere of a against a
-  convex polytope of b (:class:`ConvexShape`: its face planes, face polygons and edges) or against a
-  finite solid cylinder of b. fcl's GJK/EPA on a ``Convex`` is good to ~1e-7 m only, which a stiff
+* Closed forms (:mod:`.closed_forms`), exact to rounding, over the surviving (row, element pair) set: a
+  sphere of a against a convex polytope of b (:class:`ConvexShape`: its face planes, face polygons and
+  edges) or against a finite solid cylinder of b. fcl's GJK/EPA on a ``Convex`` is good to ~1e-7 m only, which a stiff
   contact (1e5 N/m) would turn into 0.01 N of jitter.
 * Everything else (a shaft cylinder against a canopy panel or the coupling) goes to the same fcl
   calls as :func:`.geometry._body_pair`, for the flagged rows only, after a separating-plane test
@@ -31,6 +31,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rpsdt_cosim.spatial import Pose, Vector
+from rpsdt_cosim.transfer.specimen.closed_forms import (
+    ConvexTables,
+    cylinder_apart,
+    sphere_convex_at,
+    sphere_cylinder,
+)
 from rpsdt_cosim.transfer.specimen.geometry import (
     _HEX_FACES,
     _WITNESS_PULL_REL,
@@ -125,159 +131,6 @@ def _same_element(e: Element, f: Element) -> bool:
             and e.box_half_m == f.box_half_m and np.array_equal(e.box_pose.matrix(), f.box_pose.matrix()))
 
 
-# ------------------------------------------------------------------------------------------ closed forms
-
-
-@dataclass(frozen=True, eq=False)
-class _ConvexTables:
-    """Per-polytope constants of :func:`sphere_convex`, computed once (they depend on the shape only).
-
-    ``normals`` (P, F, 3), ``offsets`` (P, F); ``p0``/``d`` (P, E, 3) the edges' start points and directions,
-    ``dd`` (P, E) ``|d|^2``; per (polytope, face) row (P * F): ``normals_flat``, ``faces_flat`` (P * F, Q, 3)
-    and ``out_dir_flat`` (P * F, Q, 3) the in-plane outward normals of the polygon's edges ((next vertex -
-    vertex) x face normal, not unit); ``out_dir_fq`` (P, F * Q, 3) the same per polytope and ``out_lim``
-    (P, F, Q) ``vertex . out_dir``: the polygons' edge half-planes are ``x . out_dir <= out_lim``.
-    """
-
-    normals: Vector
-    offsets: Vector
-    p0: Vector
-    d: Vector
-    dd: Vector
-    normals_flat: Vector
-    faces_flat: Vector
-    out_dir_flat: Vector
-    out_dir_fq: Vector
-    out_lim: Vector
-
-    @staticmethod
-    def build(normals: Vector, offsets: Vector, faces: Vector, edges: Vector) -> _ConvexTables:
-        normals, faces, edges = np.asarray(normals, float), np.asarray(faces, float), np.asarray(edges, float)
-        out_dir = np.cross(np.roll(faces, -1, axis=2) - faces, normals[:, :, None, :])
-        p0 = np.ascontiguousarray(edges[:, :, 0])
-        d = edges[:, :, 1] - p0
-        return _ConvexTables(normals, np.asarray(offsets, float), p0, d, np.einsum("kei,kei->ke", d, d),
-                             normals.reshape(-1, 3), faces.reshape(-1, *faces.shape[2:]),
-                             out_dir.reshape(-1, *out_dir.shape[2:]), out_dir.reshape(len(out_dir), -1, 3),
-                             np.einsum("kfqi,kfqi->kfq", faces, out_dir))
-
-
-def sphere_convex(centre: Vector, radius: Vector, normals: Vector, offsets: Vector, faces: Vector,
-                  edges: Vector, overlaps_only: bool = False) -> tuple[Vector, Vector, Vector, Vector]:
-    """Signed distance, normal (sphere -> polytope) and witness points of K spheres and K polytopes.
-
-    ``centre`` (K, 3), ``radius`` (K,) and the :class:`ConvexShape` arrays with a leading K axis, all in
-    one frame. Centre inside: the depth is ``r - max_f s_f`` (``s_f`` the signed distances to the face
-    planes, the nearest face's projection being the deepest point of the polytope's boundary); outside:
-    the exact closest point over the face polygons (projection inside the polygon) and the edges.
-    With ``overlaps_only`` a sphere beyond a face plane (``s_max >= r``) gets the positive lower bound
-    ``s_max - r`` and no closest point, which a search for overlaps does not need.
-    """
-    centre = np.asarray(centre, dtype=float)
-    tables = _ConvexTables.build(normals, offsets, faces, edges)
-    return _sphere_convex_at(centre, np.asarray(radius, dtype=float), tables, np.arange(len(centre)), overlaps_only)
-
-
-def _sphere_convex_at(centre: Vector, radius: Vector, tab: _ConvexTables, ci: NDArray[np.intp],
-                      overlaps_only: bool) -> tuple[Vector, Vector, Vector, Vector]:
-    """:func:`sphere_convex` of sphere k against polytope ``ci[k]`` of ``tab`` (the shapes gathered only as needed)."""
-    nf = tab.normals.shape[1]
-    # np.take rather than fancy indexing throughout: the same copies, several times faster.
-    s = np.einsum("kfi,ki->kf", np.take(tab.normals, ci, axis=0), centre) - np.take(tab.offsets, ci, axis=0)
-    f = np.argmax(s, axis=1)
-    s_max = s.max(axis=1)  # = s[rows, f]
-    fi = ci * nf + f  # (polytope, face) row of the *_flat tables
-    n_f = np.take(tab.normals_flat, fi, axis=0)
-    # Inside (s_max <= 0): leave through the nearest face; the normal a -> b points back into b.
-    normal = -n_f
-    point_b = centre - s_max[:, None] * n_f
-    signed = s_max - radius
-    outside = np.flatnonzero((s_max > 0.0) & (s_max < radius) if overlaps_only else s_max > 0.0)
-    if len(outside):
-        # Outside, but over the nearest plane's face: its projection is the closest point (no point of the
-        # polytope is nearer than a plane that bounds it), as set above. Only the others need the full search.
-        fo = np.take(fi, outside)
-        fc = np.take(tab.faces_flat, fo, axis=0)
-        over_face = np.all(np.einsum("kqi,kqi->kq", np.take(point_b, outside, axis=0)[:, None, :] - fc,
-                                     np.take(tab.out_dir_flat, fo, axis=0)) <= 0.0, axis=1)
-        outside = outside[~over_face]
-    if len(outside):
-        c, s_o, co = np.take(centre, outside, axis=0), np.take(s, outside, axis=0), np.take(ci, outside)
-        proj = c[:, None, :] - s_o[:, :, None] * np.take(tab.normals, co, axis=0)  # (k, F, 3) on each face plane
-        # The projection is inside face f's polygon where (proj - vertex_q) . out_dir_q <= 0 for every edge q;
-        # out_dir lies in the face plane, so proj . out_dir = c . out_dir (to rounding) and the vertex term is
-        # a constant of the shape: one (k, F*Q, 3) @ (k, 3, 1) product instead of (k, F, Q, 3) differences.
-        in_poly = np.all((np.take(tab.out_dir_fq, co, axis=0) @ c[:, :, None]).reshape((*s_o.shape, -1))
-                         <= np.take(tab.out_lim, co, axis=0), axis=2)
-        face_d = np.where(in_poly, np.abs(s_o), np.inf)
-        p0, d = np.take(tab.p0, co, axis=0), np.take(tab.d, co, axis=0)
-        u = np.clip(np.einsum("kei,kei->ke", c[:, None, :] - p0, d) / np.take(tab.dd, co, axis=0), 0.0, 1.0)
-        q_e = p0 + u[:, :, None] * d
-        gap = q_e - c[:, None, :]
-        edge_d2 = np.einsum("kei,kei->ke", gap, gap)  # squared: only the nearest edge's root is needed
-        idx = np.arange(len(c))
-        fb, eb = np.argmin(face_d, axis=1), np.argmin(edge_d2, axis=1)
-        best_face, best_edge = face_d[idx, fb], np.sqrt(edge_d2[idx, eb])
-        use_face = best_face <= best_edge
-        q = np.where(use_face[:, None], proj[idx, fb], q_e[idx, eb])
-        dist = np.where(use_face, best_face, best_edge)
-        point_b[outside] = q
-        normal[outside] = (q - c) / dist[:, None]
-        signed[outside] = dist - radius[outside]
-    return signed, normal, centre + radius[:, None] * normal, point_b
-
-
-def sphere_cylinder(centre: Vector, radius: Vector, axis_centre: Vector, axis: Vector, cyl_radius: Vector,
-                    half_length: Vector) -> tuple[Vector, Vector, Vector, Vector]:
-    """Signed distance, normal (sphere -> cylinder) and witness points of K spheres and K solid cylinders.
-
-    The cylinders have centre ``axis_centre`` (K, 3), unit ``axis`` (K, 3), radius and half-length (K,).
-    Centre inside: leave through the nearer of side and cap; outside: the exact closest point (radial part
-    clamped to the radius, axial part to the caps).
-    """
-    d = centre - axis_centre
-    z = np.einsum("ki,ki->k", d, axis)
-    w = d - z[:, None] * axis
-    rho = np.linalg.norm(w, axis=1)
-    # Radial unit vector; on the axis any perpendicular will do (the cylinder's own x, from the axis), formed
-    # only for the rows that need it (rarely any).
-    radial_ok = rho > 0.0
-    w_hat = w / np.where(radial_ok, rho, 1.0)[:, None]
-    if not radial_ok.all():
-        on = np.flatnonzero(~radial_ok)
-        ax_on = axis[on]
-        perp = np.cross(ax_on, np.where(np.abs(ax_on[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]]))
-        w_hat[on] = perp / np.linalg.norm(perp, axis=1)[:, None]
-    inside = (rho <= cyl_radius) & (np.abs(z) <= half_length)
-    side_gap, cap_gap = cyl_radius - rho, half_length - np.abs(z)
-    through_side = side_gap < cap_gap
-    cap_dir = np.where((z >= 0.0)[:, None], axis, -axis)
-    out_n = np.where(through_side[:, None], w_hat, cap_dir)  # outward normal of the nearer surface
-    s_in = -np.minimum(side_gap, cap_gap)
-    # Outside: closest point of the solid.
-    radial = np.where((rho <= cyl_radius)[:, None], w, cyl_radius[:, None] * w_hat)
-    q = axis_centre + np.clip(z, -half_length, half_length)[:, None] * axis + radial
-    gap = q - centre
-    dist = np.linalg.norm(gap, axis=1)
-    safe = np.where(inside, 1.0, dist)
-    normal = np.where(inside[:, None], -out_n, gap / safe[:, None])
-    point_b = np.where(inside[:, None], centre - s_in[:, None] * out_n, q)
-    signed = np.where(inside, s_in, dist) - radius
-    return signed, normal, centre + radius[:, None] * normal, point_b
-
-
-def _cylinder_apart(centre: Vector, axis: Vector, cyl_radius: Vector, half_length: Vector, normals: Vector,
-                    offsets: Vector, vertices: Vector) -> NDArray[np.bool_]:
-    """(K,) True where a face plane of the polytope or a cap plane of the cylinder separates them (proof of no
-    overlap; False says nothing)."""
-    c_n = np.einsum("kfi,ki->kf", normals, centre)
-    a_n = np.einsum("kfi,ki->kf", normals, axis)
-    lowest = c_n - half_length[:, None] * np.abs(a_n) - cyl_radius[:, None] * np.sqrt(np.maximum(1.0 - a_n**2, 0.0))
-    along = np.einsum("kvi,ki->kv", vertices - centre[:, None, :], axis)
-    caps = (along.min(axis=1) > half_length) | (along.max(axis=1) < -half_length)
-    return np.asarray(np.any(lowest > offsets, axis=1) | caps)
-
-
 # ------------------------------------------------------------------------------------------- the batch
 
 
@@ -336,7 +189,7 @@ class _Elements:
         real = [s for s in placed if s is not None]
         self.convex_index = np.full(len(els), -1)
         self.normals = self.offsets = self.faces = self.edges = self.vertices = np.zeros((0, 0, 3))
-        self.tables: _ConvexTables | None = None  # sphere_convex's constants of the polytopes, if any
+        self.tables: ConvexTables | None = None  # sphere_convex's constants of the polytopes, if any
         if real:
             nf = max(len(s.normals) for s in real)
             nq = max(s.faces.shape[1] for s in real)
@@ -353,7 +206,7 @@ class _Elements:
             self.edges = np.array([pad(s.edges, ne) for s in real])
             self.vertices = np.array([pad(s.vertices, nv) for s in real])
             self.convex_index[[n for n, s in enumerate(placed) if s is not None]] = np.arange(len(real))
-            self.tables = _ConvexTables.build(self.normals, self.offsets, self.faces, self.edges)
+            self.tables = ConvexTables.build(self.normals, self.offsets, self.faces, self.edges)
 
 
 class BatchOverlaps:
@@ -473,7 +326,7 @@ class BatchOverlaps:
                 r_sel = rest[conv]
                 ci = b.convex_index[jb[r_sel]]
                 axis = np.einsum("kij,kj->ki", R[rows[r_sel]], a.axis[ia[r_sel]])
-                keep[conv] = ~_cylinder_apart(centre_a[r_sel], axis, a.radius[ia[r_sel]], a.half_length[ia[r_sel]],
+                keep[conv] = ~cylinder_apart(centre_a[r_sel], axis, a.radius[ia[r_sel]], a.half_length[ia[r_sel]],
                                               b.normals[ci], b.offsets[ci], b.vertices[ci])
             for k in rest[keep].tolist():
                 found = self._fcl_depth(R[rows[k]], t[rows[k]], int(ia[k]), int(jb[k]))
@@ -502,7 +355,7 @@ class BatchOverlaps:
     def _sphere_convex(self, c: Vector, r: Vector, jb: NDArray[np.intp]) -> tuple[Vector, Vector, Vector, Vector]:
         b = self._b
         assert b.tables is not None  # jb are convex elements, so there are polytopes
-        return _sphere_convex_at(c, r, b.tables, b.convex_index[jb], overlaps_only=True)
+        return sphere_convex_at(c, r, b.tables, b.convex_index[jb], overlaps_only=True)
 
     def _sphere_cyl(self, c: Vector, r: Vector, jb: NDArray[np.intp]) -> tuple[Vector, Vector, Vector, Vector]:
         b = self._b
