@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import shutil
+import signal
 import sys
 import time
 from collections.abc import Callable
@@ -128,10 +129,20 @@ def _start_reference(sc: Scenario) -> Any:
 
     if "fork" not in multiprocessing.get_all_start_methods() or multiprocessing.current_process().daemon:
         return _Lazy(droptest_reference, sc)
-    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"))
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"),
+                               initializer=_quiet_worker)
     future = pool.submit(droptest_reference, sc)
     pool.shutdown(wait=False)  # the worker exits after its one job; result() still waits for it
     return future
+
+
+def _quiet_worker() -> None:
+    """The forked worker leaves signals to the run: a Ctrl-C reaching the whole process group must not
+    print the worker's traceback (it inherited the recorder's handlers), and SIGTERM just ends it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for name in ("SIGTERM", "SIGHUP"):
+        if hasattr(signal, name):
+            signal.signal(getattr(signal, name), signal.SIG_DFL)
 
 
 class _Lazy:

@@ -29,3 +29,29 @@ def test_the_forked_and_the_in_process_reference_agree(monkeypatch: pytest.Monke
 def test_no_reference_job_for_a_scenario_without_one() -> None:
     sc = load_scenario(ROOT / "scenarios" / "droptest.toml", ["outputs.reference_experiment=false"])
     assert runner._start_reference(sc) is None
+
+
+def test_ctrl_c_to_the_process_group_leaves_no_worker_traceback(tmp_path: Path, droptest_fmu: Path) -> None:
+    # A terminal's Ctrl-C reaches the run and its forked reference worker alike; only the run answers it.
+    import json
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "rpsdt_cosim", str(ROOT / "scenarios" / "droptest.toml"),
+                             "--out", str(out), "--quiet", "--no-figures"], stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 60.0
+    while not (out / "run.mcap").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)  # into the run, with the worker still simulating the drop rig
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    assert "first_impact_time_s" in summary["reference_experiment"]  # the worker finished its job
