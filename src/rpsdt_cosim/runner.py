@@ -121,7 +121,8 @@ def _start_reference(sc: Scenario) -> Any:
 
     It depends on the scenario alone, so a forked worker simulates it on the second core while the master
     runs; the run waits for it only at the end. Where a worker cannot be forked (no fork start method,
-    or inside a daemonic sweep worker) it runs here, after the master, as ``result()`` asks for it.
+    inside a daemonic sweep worker, or the fork fails) it runs here, after the master, as ``result()``
+    asks for it.
     """
     if sc.kind != "droptest" or not sc.reference_experiment:
         return None
@@ -129,9 +130,12 @@ def _start_reference(sc: Scenario) -> Any:
 
     if "fork" not in multiprocessing.get_all_start_methods() or multiprocessing.current_process().daemon:
         return _Lazy(droptest_reference, sc)
-    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"),
-                               initializer=_quiet_worker)
-    future = pool.submit(droptest_reference, sc)
+    try:
+        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"),
+                                   initializer=_quiet_worker)
+        future = pool.submit(droptest_reference, sc)
+    except (OSError, RuntimeError):  # no process to spare (limits, an interpreter shutting down): run here
+        return _Lazy(droptest_reference, sc)
     pool.shutdown(wait=False)  # the worker exits after its one job; result() still waits for it
     return future
 

@@ -55,3 +55,15 @@ def test_ctrl_c_to_the_process_group_leaves_no_worker_traceback(tmp_path: Path, 
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
     assert "first_impact_time_s" in summary["reference_experiment"]  # the worker finished its job
+
+
+def test_a_failing_fork_leaves_the_reference_to_this_process(monkeypatch: pytest.MonkeyPatch) -> None:
+    def no_fork(*args: object, **kwargs: object) -> None:
+        raise OSError(11, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(runner, "ProcessPoolExecutor", no_fork)
+    sc = load_scenario(ROOT / "scenarios" / "droptest.toml", ["run.stop_time_s=0.25"])
+    job = runner._start_reference(sc)
+    assert isinstance(job, runner._Lazy)
+    _, metrics = job.result()
+    assert metrics["first_impact_time_s"] == pytest.approx(0.1716, abs=2e-3)
