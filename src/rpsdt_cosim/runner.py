@@ -13,7 +13,6 @@ import signal
 import sys
 import time
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -131,13 +130,45 @@ def _start_reference(sc: Scenario) -> Any:
     if "fork" not in multiprocessing.get_all_start_methods() or multiprocessing.current_process().daemon:
         return _Lazy(droptest_reference, sc)
     try:
-        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"),
-                                   initializer=_quiet_worker)
-        future = pool.submit(droptest_reference, sc)
-    except (OSError, RuntimeError):  # no process to spare (limits, an interpreter shutting down): run here
+        return _Forked(droptest_reference, sc)
+    except OSError:  # no process to spare (process or memory limits): run it here instead
         return _Lazy(droptest_reference, sc)
-    pool.shutdown(wait=False)  # the worker exits after its one job; result() still waits for it
-    return future
+
+
+class _Forked:
+    """One job in a forked child, its result sent back through a pipe (no pool, no threads, no atexit
+    hooks: a process pool's exit handler can race its own manager thread at interpreter shutdown)."""
+
+    def __init__(self, function: Callable[[Scenario], Any], sc: Scenario) -> None:
+        ctx = multiprocessing.get_context("fork")
+        self._receive, send = ctx.Pipe(duplex=False)
+        # Daemonic: should the run end without asking for the result, the child is ended with it.
+        self._child = ctx.Process(target=_forked_job, args=(function, sc, send), daemon=True)
+        self._child.start()
+        send.close()  # the child holds the sending end now; EOF here means it ended without a result
+
+    def result(self) -> Any:
+        try:
+            ok, value = self._receive.recv()
+        except EOFError:
+            raise RuntimeError(f"the worker ended without a result (exit code {self._child.exitcode})") from None
+        finally:
+            self._receive.close()
+            self._child.join()
+        if not ok:
+            raise RuntimeError(value)
+        return value
+
+
+def _forked_job(function: Callable[[Scenario], Any], sc: Scenario, send: Any) -> None:
+    """In the child: run the job and send ``(True, result)`` or ``(False, message)``."""
+    _quiet_worker()
+    try:
+        send.send((True, function(sc)))
+    except Exception as exc:  # the parent reports it as a warning; the run's own outcome stands
+        send.send((False, f"{type(exc).__name__}: {exc}"))
+    finally:
+        send.close()
 
 
 def _quiet_worker() -> None:

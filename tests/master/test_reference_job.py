@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_the_forked_and_the_in_process_reference_agree(monkeypatch: pytest.MonkeyPatch) -> None:
     sc = load_scenario(ROOT / "scenarios" / "droptest.toml", ["run.stop_time_s=0.3"])
     forked = runner._start_reference(sc)
-    assert not isinstance(forked, runner._Lazy)
+    assert isinstance(forked, runner._Forked)
     monkeypatch.setattr(multiprocessing, "get_all_start_methods", lambda: ["spawn"])
     here = runner._start_reference(sc)
     assert isinstance(here, runner._Lazy)
@@ -61,7 +61,7 @@ def test_a_failing_fork_leaves_the_reference_to_this_process(monkeypatch: pytest
     def no_fork(*args: object, **kwargs: object) -> None:
         raise OSError(11, "Resource temporarily unavailable")
 
-    monkeypatch.setattr(runner, "ProcessPoolExecutor", no_fork)
+    monkeypatch.setattr(runner, "_Forked", no_fork)
     sc = load_scenario(ROOT / "scenarios" / "droptest.toml", ["run.stop_time_s=0.25"])
     job = runner._start_reference(sc)
     assert isinstance(job, runner._Lazy)
