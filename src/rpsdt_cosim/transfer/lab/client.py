@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import random
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 from rpsdt_cosim.errors import SafetyStop, TransferError
@@ -34,14 +34,9 @@ STEPPED_REPLY_TIMEOUT_S = 0.25
 
 
 @dataclass
-class LabOptions:
-    """``[transfer.lab]``: addresses, clock, watchdog and link timeouts (s)."""
+class LabOptions(LabAddresses):
+    """``[transfer.lab]``: the addresses (:class:`LabAddresses`' fields), clock, watchdog and link timeouts (s)."""
 
-    host: str = "127.0.0.1"
-    supervisor_port: int = 0
-    rsi_port: int = 0
-    sensor_port: int = 0
-    robot_port: int = 0
     autostart: bool = True
     robot_emulator: bool = True
     clock: str = "stepped"
@@ -63,7 +58,7 @@ class LabOptions:
 
     @property
     def addresses(self) -> LabAddresses:
-        return LabAddresses(self.host, self.supervisor_port, self.rsi_port, self.sensor_port, self.robot_port)
+        return LabAddresses(**{f.name: getattr(self, f.name) for f in fields(LabAddresses)})
 
 
 class LabTransfer:
