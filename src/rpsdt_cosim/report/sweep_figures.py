@@ -11,15 +11,13 @@ from pathlib import Path
 
 import pandas as pd
 
+from rpsdt_cosim.report._mpl import pyplot
 from rpsdt_cosim.sweep.results import POLAR_METRICS, _numeric
 
 
 def write_figures(table: pd.DataFrame, parameters: Sequence[str], metrics: Sequence[str], out_dir: Path) -> list[Path]:
     """A metric against each parameter (completed cases), and the clock polar plot; returns the files."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     fig_dir = out_dir / "figures"
     fig_dir.mkdir(parents=True, exist_ok=True)
@@ -49,7 +47,7 @@ def write_figures(table: pd.DataFrame, parameters: Sequence[str], metrics: Seque
 
 def _clock_polar(done: pd.DataFrame, others: list[str], fig_dir: Path) -> Path | None:
     """Polar plots against hit position: 12 o'clock at the top, clockwise as seen looking forward."""
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     shown = [(m, label) for m, label in POLAR_METRICS if _numeric(done, m)]
     if not shown:
