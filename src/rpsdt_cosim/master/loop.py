@@ -39,6 +39,15 @@ Point = tuple[float, float, float]
 GAP_BOUND_MARGIN_M = 1e-5
 
 
+def gap_bound(query: tuple[float, Point, Point], origin_a: Point, origin_b: Point) -> float:
+    """A lower bound of the gap now: the one measured at ``query`` (gap, origin of A, origin of B) less how
+    far each translating body's origin has moved since (a point of a translating body moves as its origin)."""
+    g_q, (ax, ay, az), (bx, by, bz) = query
+    (cx, cy, cz), (dx, dy, dz) = origin_a, origin_b
+    return g_q - math.sqrt((cx - ax) ** 2 + (cy - ay) ** 2 + (cz - az) ** 2) \
+        - math.sqrt((dx - bx) ** 2 + (dy - by) ** 2 + (dz - bz) ** 2)
+
+
 class GapFunction(Protocol):
     def __call__(self, pose_a: Pose, pose_b: Pose) -> float:
         """Signed distance (m) between the simulated bodies; negative when they overlap."""
@@ -169,10 +178,7 @@ class Master:
         """
         query = self._query
         if not exact and query is not None:
-            g_q, (ax, ay, az), (bx, by, bz) = query
-            (cx, cy, cz), (dx, dy, dz) = self._body_a.origin_m(), self._body_b.origin_m()
-            bound = g_q - math.sqrt((cx - ax) ** 2 + (cy - ay) ** 2 + (cz - az) ** 2) \
-                - math.sqrt((dx - bx) ** 2 + (dy - by) ** 2 + (dz - bz) ** 2)
+            bound = gap_bound(query, self._body_a.origin_m(), self._body_b.origin_m())
             if bound > self._skip_above_m:
                 return bound, False
         if self._gap_from_origins is not None:
@@ -330,6 +336,7 @@ class Master:
                 read()
             ticks += h_s
             n_steps += 1
+            # gap_bound written out: the call alone would add ~8 % to a coasted step, the master's overhead.
             (cx, cy, cz), (dx, dy, dz) = origin_a(), origin_b()
             bound = g_q - sqrt((cx - ax) ** 2 + (cy - ay) ** 2 + (cz - az) ** 2) \
                 - sqrt((dx - bx) ** 2 + (dy - by) ** 2 + (dz - bz) ** 2)
