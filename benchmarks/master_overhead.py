@@ -23,9 +23,6 @@ Prints both tables and writes ``benchmarks/results/master_overhead.json``.
 from __future__ import annotations
 
 import argparse
-import json
-import platform
-import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -33,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 import fmpy
+from _report import write_report  # benchmarks/_report.py, beside this script
 
 from rpsdt_cosim.fmu.substructure import Substructure
 from rpsdt_cosim.master.loop import Master
@@ -130,20 +128,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {label:<22} {row['fixed_wall_s']:9.4f} {row['fixed_steps']:7d} {row['adaptive_wall_s']:11.5f} "
               f"{row['adaptive_steps']:7d} {row['speedup']:8.1f}")
 
-    report = {
-        "benchmark": "master_overhead",
-        "scenario": str(SCENARIO.relative_to(ROOT)),
-        "h_s": H_S,
-        "python": sys.version.split()[0],
-        "fmpy": fmpy.__version__,
-        "machine": platform.machine(),
-        "repeats": r,
-        "per_step": overhead,
-        "free_phase": free,
-    }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=2) + "\n")
-    print(f"\nwritten {args.out.relative_to(ROOT) if args.out.is_relative_to(ROOT) else args.out}")
+    print()
+    write_report(args.out, "master_overhead", scenario=str(SCENARIO.relative_to(ROOT)), h_s=H_S,
+                 fmpy=fmpy.__version__, repeats=r, per_step=overhead, free_phase=free)
     return 0
 
 

@@ -18,15 +18,13 @@ project's target is >= 1000). Prints a table and writes ``benchmarks/results/pse
 from __future__ import annotations
 
 import argparse
-import json
-import platform
 import statistics
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from _report import write_report  # benchmarks/_report.py, beside this script
 
 from rpsdt_cosim.scenario import load_scenario
 from rpsdt_cosim.spatial import Pose
@@ -106,19 +104,8 @@ def main(argv: list[str] | None = None) -> int:
     speedup = ref["wall_ms_median"] / fast["wall_ms_median"]
     print(f"vectorised is {speedup:.1f}x faster than the reference; target lab/wall >= 1000: "
           f"{'met' if fast['lab_over_wall_median'] >= 1000.0 else 'NOT met'}")
-    report = {
-        "benchmark": "pseudostep",
-        "scenario": str(SCENARIO.relative_to(ROOT)),
-        "overrides": OVERRIDES,
-        "python": sys.version.split()[0],
-        "machine": platform.machine(),
-        "results": rows,
-        "speedup_median": speedup,
-        "ratio_lab_over_wall": fast["lab_over_wall_median"],
-    }
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=2) + "\n")
-    print(f"wrote {args.out}")
+    write_report(args.out, "pseudostep", scenario=str(SCENARIO.relative_to(ROOT)), overrides=OVERRIDES,
+                 results=rows, speedup_median=speedup, ratio_lab_over_wall=fast["lab_over_wall_median"])
     return 0
 
 

@@ -24,13 +24,12 @@ table and writes ``benchmarks/results/scaling.json``.
 from __future__ import annotations
 
 import argparse
-import json
-import platform
-import sys
 import tempfile
 import time
 from pathlib import Path
 from typing import Any
+
+from _report import write_report  # benchmarks/_report.py, beside this script
 
 from rpsdt_cosim.runner import run_scenario
 from rpsdt_cosim.scenario import load_scenario
@@ -104,11 +103,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name:<15} {row['case']:>14} {row['wall_s']:8.2f} {row['n_steps']:7d} {row['n_pseudo_steps']:7d} "
                   f"{size:7.2f} {row['cost_ratio']:7.2f} {row['cost_per_size']:9.2f} {marginal:>11}")
         results[name] = rows
-    report = {"benchmark": "scaling", "python": sys.version.split()[0], "machine": platform.machine(),
-              "repeats": args.repeats, "series": results}
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=2) + "\n")
-    print(f"written {args.out.relative_to(ROOT) if args.out.is_relative_to(ROOT) else args.out}")
+    write_report(args.out, "scaling", repeats=args.repeats, series=results)
     return 0
 
 

@@ -26,6 +26,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from _report import write_report  # benchmarks/_report.py, beside this script
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
@@ -142,10 +144,7 @@ def main(argv: list[str] | None = None) -> int:
         for line in f["stderr_tail"]:
             print(f"    {line}")
     out = args.out or ROOT / "benchmarks" / "results" / f"scenarios{'_quick' if args.quick else ''}.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"benchmark": "scenarios", "mode": mode, "python": sys.version.split()[0],
-                               "results": rows}, indent=2) + "\n")
-    print(f"wrote {out}")
+    write_report(out, "scenarios", mode=mode, results=rows)
     return 0 if all(row["fast"]["exit"] in (0, 5) for row in rows) else 1
 
 
