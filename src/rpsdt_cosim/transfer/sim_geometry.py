@@ -84,11 +84,8 @@ class BodyGeometry:
         self.geometry = fcl_geometry(shape, dimensions_m)
         self.obj = fcl.CollisionObject(self.geometry, fcl.Transform())
         #: Half edges (m) of the collision box, for the closed-form distance of two boxes; None if no box.
-        self.box_half_m: np.ndarray | None = None
-        if shape == "tennis_ball":
-            self.box_half_m = 0.5 * np.array([BALL_BASE_SIZE_M, BALL_BASE_SIZE_M, BALL_BASE_THICKNESS_M])
-        elif shape in ("box", "plate"):
-            self.box_half_m = 0.5 * np.array([float(d) for d in dimensions_m])
+        self.box_half_m: np.ndarray | None = (0.5 * np.array(self.geometry.side, dtype=float)
+                                              if isinstance(self.geometry, fcl.Box) else None)
         self.bounding_radius_m = _bounding_radius(shape, dimensions_m, geometry_offset)
 
     def place(self, pose_body: Pose) -> fcl.CollisionObject:
