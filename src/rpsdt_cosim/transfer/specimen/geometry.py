@@ -377,14 +377,12 @@ def distance_in_b(part_a: Part, pose_b_a: Pose, part_b: Part, with_witnesses: bo
     return best
 
 
-def distance(part_a: Part, pose_lab_a: Pose, part_b: Part, pose_lab_b: Pose, with_witnesses: bool = True
-             ) -> ContactGeometry:
+def distance(part_a: Part, pose_lab_a: Pose, part_b: Part, pose_lab_b: Pose) -> ContactGeometry:
     """Signed distance, normal (a -> b) and witness points of two parts posed in the lab (T_lab_a, T_lab_b).
 
-    The closest (or most deeply overlapping) pair of bodies; vectors in the lab frame. Callers after the
-    distance alone skip the witness query of an overlap with ``with_witnesses=False``.
+    The closest (or most deeply overlapping) pair of bodies; vectors in the lab frame.
     """
-    c = distance_in_b(part_a, pose_lab_b.inverse() @ pose_lab_a, part_b, with_witnesses)
+    c = distance_in_b(part_a, pose_lab_b.inverse() @ pose_lab_a, part_b)
     return c.transformed(pose_lab_b)
 
 
