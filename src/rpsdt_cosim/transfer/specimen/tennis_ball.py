@@ -219,21 +219,24 @@ class TennisBallLaw:
         include_viscous
             Add the Hunt-Crossley term (for the monolithic reference experiment, never for a PsD test).
         """
-        self._state, f = self._advance(self._state, delta_m, lab_dt_s)
+        f = self.force_path((delta_m,), lab_dt_s)[0]
         return self._with_viscous(f, delta_rate_mps) if include_viscous else f
 
     def peek(self, delta_m: float, lab_dt_s: float = 0.0, delta_rate_mps: float = 0.0,
              include_viscous: bool = False) -> float:
         """The force :meth:`force` would return, without changing the ball's memory."""
-        _, f = self._advance(self._state, delta_m, lab_dt_s)
-        return self._with_viscous(f, delta_rate_mps) if include_viscous else f
+        state = self._state
+        try:
+            return self.force(delta_m, lab_dt_s, delta_rate_mps, include_viscous)
+        finally:
+            self._state = state
 
     def force_path(self, deltas_m: Sequence[float], lab_dt_s: float = 0.0) -> list[float]:
-        """:meth:`force` at each compression in turn, ``lab_dt_s`` apart: the same forces, to the bit.
+        """Advance the ball through each compression in turn, ``lab_dt_s`` apart; the forces (N, >= 0).
 
-        The emulator loads the ball once per 12 ms cycle, 251 times a pseudostep. This is the same
-        arithmetic as :meth:`_advance` in the same order, held in local floats instead of a new frozen
-        state per call (which cost half of each call); the state is built once, at the end.
+        The law itself (the module docstring's rules); :meth:`force` is one step of it. The emulator loads
+        the ball once per 12 ms cycle, 251 times a pseudostep, so the memory is held in local floats along
+        the path and the frozen state is built once, at the end.
         """
         if not (lab_dt_s >= 0.0 and math.isfinite(lab_dt_s)):
             raise TransferError(f"tennis ball needs lab_dt_s >= 0, got lab_dt_s={lab_dt_s}")
@@ -243,7 +246,7 @@ class TennisBallLaw:
         k_knee = (p.k_initial_n_per_m - p.k_linear_n_per_m) * p.knee_m
         exp, isfinite = math.exp, math.isfinite
 
-        def skeleton(d: float) -> float:  # skeleton_force_n, term for term
+        def skeleton(d: float) -> float:  # skeleton_force_n, term for term, on local floats
             if d <= 0.0:
                 return 0.0
             f = k1 * d + k_knee * (1.0 - exp(-d / knee))
@@ -267,8 +270,8 @@ class TennisBallLaw:
         out: list[float] = []
         for d in deltas_m:
             if not isfinite(d):
-                raise TransferError(f"tennis ball needs a finite compression, got delta_m={d} (call {len(out)} "
-                                    "of a path)")
+                where = f" (call {len(out)} of a path)" if len(deltas_m) > 1 else ""
+                raise TransferError(f"tennis ball needs a finite compression, got delta_m={d}{where}")
             if d <= 0.0:  # out of contact: the memory is wiped
                 branch, f, rev_d, rev_f, anc_d, anc_f = skel_, 0.0, 0.0, 0.0, 0.0, 0.0
             else:
@@ -349,52 +352,6 @@ class TennisBallLaw:
     def _with_viscous(self, f: float, delta_rate_mps: float) -> float:
         # Hunt-Crossley: damping proportional to the elastic force, so it vanishes at first touch.
         return max(0.0, f * (1.0 + self.params.viscous_chi_s_per_m * delta_rate_mps))
-
-    def _advance(self, s: TennisBallState, delta_m: float, lab_dt_s: float) -> tuple[TennisBallState, float]:
-        if not (lab_dt_s >= 0.0 and math.isfinite(lab_dt_s) and math.isfinite(delta_m)):
-            raise TransferError(f"tennis ball needs a finite compression and lab_dt_s >= 0, got "
-                                f"delta_m={delta_m}, lab_dt_s={lab_dt_s}")
-        branch, f_ri, rev_d, rev_f, anc_d, anc_f = self._hysteresis(s, delta_m)
-        phi = self._creep(s.creep_phi, f_ri, lab_dt_s)
-        new = TennisBallState(branch, delta_m, f_ri, rev_d, rev_f, anc_d, anc_f, phi, s.lab_time_s + lab_dt_s)
-        return new, f_ri / (1.0 + _creep_sum(phi))
-
-    def _hysteresis(self, s: TennisBallState, d: float) -> tuple[Branch, float, float, float, float, float]:
-        """New ``(branch, F, d_r, F_r, d_anchor, F_anchor)`` after moving from ``s.delta_m`` to ``d``."""
-        if d <= 0.0:
-            return Branch.SKELETON, 0.0, 0.0, 0.0, 0.0, 0.0  # out of contact: the memory is wiped
-        branch, rev_d, rev_f, anc_d, anc_f = (s.branch, s.reversal_delta_m, s.reversal_force_n,
-                                              s.anchor_delta_m, s.anchor_force_n)
-        if d < s.delta_m and branch != Branch.UNLOADING:
-            # Turned back: unload from the last point; remember it if it was on the skeleton.
-            if branch == Branch.SKELETON:
-                rev_d, rev_f = s.delta_m, s.force_ri_n
-            branch, anc_d, anc_f = Branch.UNLOADING, s.delta_m, s.force_ri_n
-        elif d > s.delta_m and branch == Branch.UNLOADING:
-            branch, anc_d, anc_f = Branch.RELOADING, s.delta_m, s.force_ri_n
-        if branch == Branch.RELOADING and d >= rev_d:
-            branch = Branch.SKELETON
-        if branch == Branch.SKELETON:
-            return branch, self.skeleton_force_n(d), rev_d, rev_f, anc_d, anc_f
-        f_l = self.skeleton_force_n(d)
-        if branch == Branch.UNLOADING:
-            f_la = self.skeleton_force_n(anc_d)
-            f = anc_f * (f_l / f_la) ** self.params.unloading_exponent if f_la > 0.0 else 0.0
-            return branch, f, rev_d, rev_f, anc_d, anc_f
-        f_ls, f_lr = self.skeleton_force_n(anc_d), self.skeleton_force_n(rev_d)
-        w = (f_l - f_ls) / (f_lr - f_ls) if f_lr > f_ls else 1.0
-        return branch, anc_f + (rev_f - anc_f) * w, rev_d, rev_f, anc_d, anc_f
-
-    def _creep(self, phi: tuple[float, ...], f_ri: float, dt: float) -> tuple[float, ...]:
-        if dt == 0.0 or not phi:
-            return phi
-        w = f_ri / (f_ri + self.params.creep_reference_force_n)
-        out = []
-        for unit, x in zip(self.params.creep, phi, strict=True):
-            target = unit.phi_inf * w
-            tau = unit.tau_s if target > x else unit.tau_recovery_s  # recovery is slow
-            out.append(target + (x - target) * math.exp(-dt / tau))  # exact for a constant target
-        return tuple(out)
 
 
 def _creep_sum(phi: Sequence[float]) -> float:
