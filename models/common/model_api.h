@@ -4,14 +4,17 @@
  * A model is one folder models/<name>/ with model.toml (identity and every variable) and model.c.
  * The build (tools/build_fmu.py) generates model_vars.h / model_vars.c from model.toml: the value refs as
  * VR_<name> constants (arrays: VR_<name> is the first element, N_<name> the count), the identity
- * macros and the variable table MODEL_VARS that the glue checks every call against. So the XML and the
- * C code can never disagree.
+ * macros and the variable table MODEL_VARS that the glue checks every call against; and model_access.h,
+ * the get/set accessors, from each variable's `field` (the ModelState member holding it). So the XML
+ * and the C code can never disagree.
  *
  * model.c then
  *   1. defines `struct ModelState` - EVERYTHING the model remembers: parameters, inputs, states,
  *      counters. It must be plain data (no pointers: strings are char arrays), because the glue
  *      copies it with memcpy for fmi2GetFMUstate and serializes its bytes;
- *   2. defines `const ModelDef MODEL_DEF` with the callbacks below.
+ *   2. includes "model_access.h" after it and defines compute_real() (compute_integer(), ...) for the
+ *      variables model.toml declares `computed = true` (outputs that are functions of the state);
+ *   3. defines `const ModelDef MODEL_DEF` with the callbacks below, the accessors as MODEL_ACCESSORS.
  *
  * The glue does all FMI bookkeeping before a callback runs: the state machine, null pointers, unknown
  * value references, the variable's type, causality and variability, NaN/infinite Reals and the

@@ -56,6 +56,8 @@ struct ModelState {
     int n_substeps; /* since initialization, saturating */
 };
 
+#include "model_access.h"
+
 /* The contact force at height z, tau after the rate was set: F_c held (eq. (3)), or the first-order
  * hold and interface stiffness of the master's predictor / stiffness coupling. With neither given it is
  * F_c itself, so the held-force runs are the same to the bit. */
@@ -130,56 +132,11 @@ static fmi2Status step(ModelState *s, double t, double dt, ModelEnv *env) {
     return fmi2OK;
 }
 
-static fmi2Status get_real(const ModelState *s, fmi2ValueReference vr, double *value) {
-    switch (vr) {
-    case VR_m: *value = s->m; break;
-    case VR_c: *value = s->c; break;
-    case VR_g: *value = s->g; break;
-    case VR_z0: *value = s->z0; break;
-    case VR_v0: *value = s->v0; break;
-    case VR_h: *value = s->h; break;
-    case VR_F_c: *value = s->F_c; break;
-    case VR_K_c: *value = s->K_c; break;
-    case VR_z: *value = s->z; break;
-    case VR_v: *value = s->v; break;
-    case VR_a: *value = acceleration_f(s, contact_force(s, s->z, s->tau), s->v); break;
-    default: return fmi2Error;
-    }
-    return fmi2OK;
-}
-
-static fmi2Status set_real(ModelState *s, fmi2ValueReference vr, double value, ModelEnv *env) {
-    switch (vr) {
-    case VR_m: s->m = value; break;
-    case VR_c: s->c = value; break;
-    case VR_g: s->g = value; break;
-    case VR_z0: s->z0 = value; break;
-    case VR_v0: s->v0 = value; break;
-    case VR_h: s->h = value; break;
-    case VR_F_c: s->F_c = value; break;
-    case VR_K_c: s->K_c = value; break;
-    default:
-        model_log(env, fmi2Error, "value reference %u cannot be set", vr);
-        return fmi2Error;
-    }
-    return fmi2OK;
-}
-
-static fmi2Status get_integer(const ModelState *s, fmi2ValueReference vr, int *value) {
-    switch (vr) {
-    case VR_integrator: *value = s->integrator; break;
-    case VR_n_substeps: *value = s->n_substeps; break;
-    default: return fmi2Error;
-    }
-    return fmi2OK;
-}
-
-static fmi2Status set_integer(ModelState *s, fmi2ValueReference vr, int value, ModelEnv *env) {
-    if (vr != VR_integrator) {
-        model_log(env, fmi2Error, "value reference %u cannot be set", vr);
-        return fmi2Error;
-    }
-    s->integrator = value; /* 0..2, checked by the glue against min/max of model.toml */
+/* The one computed variable (computed = true in model.toml); every other get and set is generated from
+ * the fields model.toml names (model_access.h). */
+static fmi2Status compute_real(const ModelState *s, fmi2ValueReference vr, double *value) {
+    (void)vr; /* VR_a */
+    *value = acceleration_f(s, contact_force(s, s->z, s->tau), s->v);
     return fmi2OK;
 }
 
@@ -200,9 +157,6 @@ const ModelDef MODEL_DEF = {
     .state_size = sizeof(ModelState),
     .initialize = initialize,
     .step = step,
-    .get_real = get_real,
-    .set_real = set_real,
-    .get_integer = get_integer,
-    .set_integer = set_integer,
+    MODEL_ACCESSORS,
     .set_real_derivative = set_real_derivative,
 };

@@ -28,6 +28,7 @@
 #include <math.h>
 
 #include "hd_model.h"
+#include "model_access.h"
 
 #define RK4_LIMIT 2.78              /* omega h on the imaginary axis */
 #define SIE_LIMIT 2.0
@@ -267,47 +268,12 @@ static double pose_output(const ModelState *s, fmi2ValueReference vr) {
     }
 }
 
-static double *parameter(ModelState *s, fmi2ValueReference vr) {
-    switch (vr) {
-    case VR_airspeed: return &s->airspeed;
-    case VR_rho: return &s->rho;
-    case VR_air_temperature: return &s->air_temperature;
-    case VR_g: return &s->g;
-    case VR_tow_x: case VR_tow_y: case VR_tow_z: return &s->tow[vr - VR_tow_x];
-    case VR_hose_length: return &s->hose_length;
-    case VR_hose_linear_density: return &s->mu_empty;
-    case VR_fuel_linear_density: return &s->mu_fuel;
-    case VR_hose_radius: return &s->radius;
-    case VR_hose_ea: return &s->ea;
-    case VR_hose_axial_damping: return &s->axial_damping;
-    case VR_drogue_mass: return &s->drogue_mass;
-    case VR_drogue_diameter: return &s->drogue_diameter;
-    case VR_drogue_cd: return &s->drogue_cd;
-    case VR_drogue_cn_alpha: return &s->drogue_cn_alpha;
-    case VR_drogue_ixx: return &s->drogue_ixx;
-    case VR_drogue_iyy: return &s->drogue_iyy;
-    case VR_drogue_izz: return &s->drogue_izz;
-    case VR_drogue_joint_xd: return &s->joint_x;
-    case VR_drogue_cg_xd: return &s->cg_x;
-    case VR_drogue_cp_xd: return &s->cp_x;
-    case VR_joint_damping: return &s->joint_damping;
-    case VR_h: return &s->h;
-    case VR_pin_x: case VR_pin_y: case VR_pin_z: return &s->pin[vr - VR_pin_x];
-    case VR_contact_fx: case VR_contact_fy: case VR_contact_fz: return &s->contact_f[vr - VR_contact_fx];
-    case VR_contact_mx: case VR_contact_my: case VR_contact_mz: return &s->contact_m[vr - VR_contact_mx];
-    default:
-        if (IN_ARRAY(vr, VR_contact_k, N_contact_k)) return &s->contact_k[vr - VR_contact_k];
-        return NULL;
-    }
-}
-
-static fmi2Status get_real(const ModelState *s, fmi2ValueReference vr, double *value) {
+/* The computed outputs (computed = true in model.toml); every other get and set is generated from the
+ * fields model.toml names (model_access.h). */
+static fmi2Status compute_real(const ModelState *s, fmi2ValueReference vr, double *value) {
     double r[3], v[3], drag[3];
-    const double *p = parameter((ModelState *)s, vr); /* read only */
-    if (p != NULL) {
-        *value = *p;
-    } else if (IN_ARRAY(vr, VR_hose_x, N_hose_x) || IN_ARRAY(vr, VR_hose_y, N_hose_y)
-               || IN_ARRAY(vr, VR_hose_z, N_hose_z)) {
+    if (IN_ARRAY(vr, VR_hose_x, N_hose_x) || IN_ARRAY(vr, VR_hose_y, N_hose_y)
+        || IN_ARRAY(vr, VR_hose_z, N_hose_z)) {
         int axis = IN_ARRAY(vr, VR_hose_x, N_hose_x) ? 0 : IN_ARRAY(vr, VR_hose_y, N_hose_y) ? 1 : 2;
         int node = (int)(vr - (axis == 0 ? VR_hose_x : axis == 1 ? VR_hose_y : VR_hose_z));
         hd_node(s, s->y, node < s->n_seg ? node : s->n_seg, r, v);
@@ -325,62 +291,7 @@ static fmi2Status get_real(const ModelState *s, fmi2ValueReference vr, double *v
         hd_body_point(s, s->y, s->off_cp, r, v);
         hd_drogue_drag(s, v, drag);
         *value = v3_norm(drag);
-    } else if (vr == VR_trim_pitch) {
-        *value = s->trim_pitch;
     } else {
-        return fmi2Error;
-    }
-    return fmi2OK;
-}
-
-static fmi2Status set_real(ModelState *s, fmi2ValueReference vr, double value, ModelEnv *env) {
-    double *p = parameter(s, vr);
-    if (p == NULL) {
-        model_log(env, fmi2Error, "value reference %u cannot be set", vr);
-        return fmi2Error;
-    }
-    *p = value; /* type, causality, variability and min/max were checked by the glue */
-    return fmi2OK;
-}
-
-static fmi2Status get_integer(const ModelState *s, fmi2ValueReference vr, int *value) {
-    switch (vr) {
-    case VR_n_seg: *value = s->n_seg; break;
-    case VR_integrator: *value = s->integrator; break;
-    case VR_n_substeps: *value = s->n_substeps; break;
-    default: return fmi2Error;
-    }
-    return fmi2OK;
-}
-
-static fmi2Status set_integer(ModelState *s, fmi2ValueReference vr, int value, ModelEnv *env) {
-    switch (vr) {
-    case VR_n_seg: s->n_seg = value; break;
-    case VR_integrator: s->integrator = value; break;
-    default:
-        model_log(env, fmi2Error, "value reference %u cannot be set", vr);
-        return fmi2Error;
-    }
-    return fmi2OK;
-}
-
-static fmi2Status get_boolean(const ModelState *s, fmi2ValueReference vr, int *value) {
-    switch (vr) {
-    case VR_airflow_on: *value = s->airflow_on; break;
-    case VR_fuel_filled: *value = s->fuel_filled; break;
-    case VR_end_pinned: *value = s->end_pinned; break;
-    default: return fmi2Error;
-    }
-    return fmi2OK;
-}
-
-static fmi2Status set_boolean(ModelState *s, fmi2ValueReference vr, int value, ModelEnv *env) {
-    switch (vr) {
-    case VR_airflow_on: s->airflow_on = value != 0; break;
-    case VR_fuel_filled: s->fuel_filled = value != 0; break;
-    case VR_end_pinned: s->end_pinned = value != 0; break;
-    default:
-        model_log(env, fmi2Error, "value reference %u cannot be set", vr);
         return fmi2Error;
     }
     return fmi2OK;
@@ -415,11 +326,6 @@ const ModelDef MODEL_DEF = {
     .state_size = sizeof(ModelState),
     .initialize = initialize,
     .step = step,
-    .get_real = get_real,
-    .set_real = set_real,
-    .get_integer = get_integer,
-    .set_integer = set_integer,
-    .get_boolean = get_boolean,
-    .set_boolean = set_boolean,
+    MODEL_ACCESSORS,
     .set_real_derivative = set_real_derivative,
 };

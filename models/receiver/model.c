@@ -55,6 +55,8 @@ struct ModelState {
     double latch_time;        /* s, the trigger's communication point as the glue gave it; -1 before */
 };
 
+#include "model_access.h"
+
 static double seconds(int64_t ticks) { return (double)ticks / TICKS_PER_SECOND; }
 
 /* Distance flown since the start (m) and the current closing speed (m/s), from the closed form above. */
@@ -102,27 +104,18 @@ static fmi2Status step(ModelState *s, double t, double dt, ModelEnv *env) {
     return fmi2OK;
 }
 
-static fmi2Status get_real(const ModelState *s, fmi2ValueReference vr, double *value) {
+/* The computed outputs (computed = true in model.toml); every other get and set is generated from the
+ * fields model.toml names (model_access.h). */
+static fmi2Status compute_real(const ModelState *s, fmi2ValueReference vr, double *value) {
     double d, v;
     /* q = Rz(yaw) Ry(pitch), scalar first: half-angle products */
     const double cy = cos(0.5 * s->yaw), sy = sin(0.5 * s->yaw);
     const double cp = cos(0.5 * s->pitch), sp = sin(0.5 * s->pitch);
     switch (vr) {
-    case VR_closing_speed: *value = s->closing_speed; break;
-    case VR_decel_time: *value = s->decel_time; break;
-    case VR_aim_x: *value = s->aim[0]; break;
-    case VR_aim_y: *value = s->aim[1]; break;
-    case VR_aim_z: *value = s->aim[2]; break;
-    case VR_approach_distance: *value = s->approach_distance; break;
-    case VR_probe_pitch: *value = s->pitch; break;
-    case VR_probe_yaw: *value = s->yaw; break;
-    case VR_contact_started: *value = s->contact_started; break;
     case VR_probe_x:
         path(s, &d, &v);
         *value = s->aim[0] - s->approach_distance + d;
         break;
-    case VR_probe_y: *value = s->aim[1]; break;
-    case VR_probe_z: *value = s->aim[2]; break;
     case VR_probe_qw: *value = cy * cp; break;
     case VR_probe_qx: *value = -sy * sp; break;
     case VR_probe_qy: *value = cy * sp; break;
@@ -131,42 +124,8 @@ static fmi2Status get_real(const ModelState *s, fmi2ValueReference vr, double *v
         path(s, &d, &v);
         *value = v;
         break;
-    case VR_decel_start_time: *value = s->latch_time; break;
     default: return fmi2Error;
     }
-    return fmi2OK;
-}
-
-static fmi2Status set_real(ModelState *s, fmi2ValueReference vr, double value, ModelEnv *env) {
-    switch (vr) {
-    case VR_closing_speed: s->closing_speed = value; break;
-    case VR_decel_time: s->decel_time = value; break;
-    case VR_aim_x: s->aim[0] = value; break;
-    case VR_aim_y: s->aim[1] = value; break;
-    case VR_aim_z: s->aim[2] = value; break;
-    case VR_approach_distance: s->approach_distance = value; break;
-    case VR_probe_pitch: s->pitch = value; break;
-    case VR_probe_yaw: s->yaw = value; break;
-    case VR_contact_started: s->contact_started = value; break;
-    default:
-        model_log(env, fmi2Error, "value reference %u cannot be set", vr);
-        return fmi2Error;
-    }
-    return fmi2OK;
-}
-
-static fmi2Status get_integer(const ModelState *s, fmi2ValueReference vr, int *value) {
-    if (vr != VR_decel_profile) return fmi2Error;
-    *value = s->decel_profile;
-    return fmi2OK;
-}
-
-static fmi2Status set_integer(ModelState *s, fmi2ValueReference vr, int value, ModelEnv *env) {
-    if (vr != VR_decel_profile) {
-        model_log(env, fmi2Error, "value reference %u cannot be set", vr);
-        return fmi2Error;
-    }
-    s->decel_profile = value; /* 0..1, checked by the glue against min/max of model.toml */
     return fmi2OK;
 }
 
@@ -174,8 +133,5 @@ const ModelDef MODEL_DEF = {
     .state_size = sizeof(ModelState),
     .initialize = initialize,
     .step = step,
-    .get_real = get_real,
-    .set_real = set_real,
-    .get_integer = get_integer,
-    .set_integer = set_integer,
+    MODEL_ACCESSORS,
 };

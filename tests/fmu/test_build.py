@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import os
 import re
 import shutil
 import subprocess
@@ -37,7 +38,9 @@ def project(tmp_path: Path) -> Path:
 
 
 def run_tool(root: Path, *args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, str(root / "tools" / "build_fmu.py"), *args], cwd=root,
+    # this checkout's package, not whichever is installed (a relative PYTHONPATH would not survive cwd=root)
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    return subprocess.run([sys.executable, str(root / "tools" / "build_fmu.py"), *args], cwd=root, env=env,
                           capture_output=True, text=True, timeout=300, check=False)
 
 
@@ -88,8 +91,11 @@ def test_a_compiler_warning_fails_the_build_with_the_compilers_message(project: 
         ('causality = "input"\nvariability = "continuous"', 'causality = "input"\nvariability = "fixed"',
          "causality 'input' with variability 'fixed' is not allowed"),
         ('max = 2\n', 'max = 2.5\n', "max of an Integer must be an integer"),
+        ('name = "F_c"\n', 'name = "F_c"\ncomputed = true\n', "('F_c'): computed = true is for outputs, locals"),
+        ('name = "m"\n', 'name = "m"\nfield = "s->m"\n', "('m'): field must name a ModelState member"),
     ],
-    ids=["typo", "duplicate-vr", "no-start", "unit", "depends-on", "causality", "integer-bound"],
+    ids=["typo", "duplicate-vr", "no-start", "unit", "depends-on", "causality", "integer-bound", "computed-input",
+         "bad-field"],
 )
 def test_a_bad_model_toml_names_the_file_entry_and_key(project: Path, old: str, new: str, expected: str) -> None:
     toml = project / "models" / "droptest" / "model.toml"
@@ -214,7 +220,6 @@ depends_on = []
 '''
 
 TOY_C = r'''
-#include <string.h>
 #include "model_api.h"
 
 struct ModelState { double gain, t, x[N_x]; int enabled; char label[32]; };
@@ -227,45 +232,9 @@ static fmi2Status step(ModelState *s, double t, double dt, ModelEnv *env) {
     model_log(env, fmi2OK, "stepped to %g", s->t);
     return fmi2OK;
 }
-static fmi2Status get_real(const ModelState *s, fmi2ValueReference vr, double *v) {
-    if (vr == VR_gain) *v = s->gain;
-    else if (IN_ARRAY(vr, VR_x, N_x)) *v = s->x[vr - VR_x];
-    else return fmi2Error;
-    return fmi2OK;
-}
-static fmi2Status set_real(ModelState *s, fmi2ValueReference vr, double v, ModelEnv *env) {
-    (void)env;
-    if (vr != VR_gain) return fmi2Error;
-    s->gain = v;
-    return fmi2OK;
-}
-static fmi2Status get_boolean(const ModelState *s, fmi2ValueReference vr, int *v) {
-    (void)vr;
-    *v = s->enabled;
-    return fmi2OK;
-}
-static fmi2Status set_boolean(ModelState *s, fmi2ValueReference vr, int v, ModelEnv *env) {
-    (void)vr, (void)env;
-    s->enabled = v;
-    return fmi2OK;
-}
-static fmi2Status get_string(const ModelState *s, fmi2ValueReference vr, const char **v) {
-    (void)vr;
-    *v = s->label;
-    return fmi2OK;
-}
-static fmi2Status set_string(ModelState *s, fmi2ValueReference vr, const char *v, ModelEnv *env) {
-    (void)vr;
-    if (strlen(v) >= sizeof s->label) {
-        model_log(env, fmi2Error, "label '%s' is longer than %u characters", v, (unsigned)sizeof s->label - 1);
-        return fmi2Error;
-    }
-    strcpy(s->label, v);
-    return fmi2OK;
-}
-const ModelDef MODEL_DEF = {.state_size = sizeof(ModelState), .step = step, .get_real = get_real,
-                            .set_real = set_real, .get_boolean = get_boolean, .set_boolean = set_boolean,
-                            .get_string = get_string, .set_string = set_string};
+#include "model_access.h"  /* every get and set, generated from the fields of model.toml */
+
+const ModelDef MODEL_DEF = {.state_size = sizeof(ModelState), .step = step, MODEL_ACCESSORS};
 '''
 
 
@@ -280,6 +249,10 @@ def test_a_second_model_with_arrays_booleans_and_strings(project: Path, tmp_path
     assert [(v.name, v.valueReference) for v in md.modelVariables][-3:] == [("x[1]", 10), ("x[2]", 11), ("x[3]", 12)]
     header = (project / "build" / "toy" / "model_vars.h").read_text()
     assert "VR_x = 10," in header and "N_x = 3," in header
+    access = (project / "build" / "toy" / "model_access.h").read_text()
+    assert "if (IN_ARRAY(vr, VR_x, N_x)) { *value = s->x[vr - VR_x]; return fmi2OK; }" in access
+    assert "case VR_enabled: s->enabled = value != 0; return fmi2OK;" in access
+    assert not (project / "models" / "toy" / "model_access.h").exists()  # generated into build/ only
 
     folder = tmp_path / "toy"
     extract(str(result.fmu_path), str(folder))
@@ -289,6 +262,8 @@ def test_a_second_model_with_arrays_booleans_and_strings(project: Path, tmp_path
         fmu.setupExperiment(startTime=10.0)  # time counts from the start time
         fmu.enterInitializationMode()
         assert fmu.getString([2]) == [b"plain?? ascii"]  # the start value, trigraph-safe
+        fmu.setString([2], ["y" * 31])  # label is char[32]: 31 characters and the terminator
+        assert fmu.getString([2]) == [b"y" * 31]
         fmu.exitInitializationMode()
         fmu.doStep(10.0, 0.5)
         assert fmu.getReal([10, 11, 12]) == [1.0, 2.0, 3.0]
@@ -303,6 +278,10 @@ def test_a_second_model_with_arrays_booleans_and_strings(project: Path, tmp_path
         with pytest.raises(FMICallException):
             fmu.getReal([13])
         assert "unknown value reference 13 (valid: 0..2, 10..12)" in messages[-1]
+        fmu.reset()
+        with pytest.raises(FMICallException):
+            fmu.setString([2], ["x" * 32])
+        assert "string of 32 characters does not fit (at most 31)" in messages[-2]  # then the glue's line
     finally:
         fmu.freeInstance()
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rpsdt_cosim.errors import FmuError
-from rpsdt_cosim.fmu import codegen
+from rpsdt_cosim.fmu import codegen, codegen_c
 from rpsdt_cosim.fmu.codegen import ModelSpec, load_model_spec
 
 __all__ = [
@@ -169,7 +169,7 @@ def source_hash(root: Path, name: str) -> str:
     h = hashlib.sha256()
     h.update(f"rpsdt-cosim FMU build format {BUILD_FORMAT}\0{fmi_platform()}\0".encode())
     h.update("\0".join(_compiler()).encode() + b"\0")
-    for module in (Path(__file__), Path(codegen.__file__)):
+    for module in (Path(__file__), Path(codegen.__file__), Path(codegen_c.__file__)):
         h.update(module.read_bytes())
     models = root / "models"
     for folder in (models / "common", models / name):
@@ -196,14 +196,15 @@ def _build(root: Path, name: str, digest: str, fmu_path: Path) -> None:
     xml, guid = codegen.model_description(spec, categories, c_names)
     generated = {
         "modelDescription.xml": xml,
-        "model_vars.h": codegen.c_header(spec, guid),
-        "model_vars.c": codegen.c_table(spec),
+        "model_vars.h": codegen_c.c_header(spec, guid),
+        "model_vars.c": codegen_c.c_table(spec),
+        "model_access.h": codegen_c.c_access(spec),
     }
     for file_name, text in generated.items():
         (out / file_name).write_text(text, encoding="utf-8")
 
     c_files = [p for p in sources.values() if p.suffix == ".c"]
-    build_xml = codegen.build_description(spec.identifier, c_names, " ".join(CFLAGS))
+    build_xml = codegen_c.build_description(spec.identifier, c_names, " ".join(CFLAGS))
     (out / "buildDescription.xml").write_text(build_xml, encoding="utf-8")
     sources["buildDescription.xml"] = out / "buildDescription.xml"
 
@@ -230,7 +231,8 @@ def _sources_for_fmu(common: Path, model_dir: Path, generated: Path) -> dict[str
     """File name in ``sources/`` -> file: the glue, the model's C files and model.toml, generated C."""
     files: dict[str, Path] = {}
     candidates = [p for p in (*_source_files(common), *_source_files(model_dir)) if p.suffix in (".c", ".h")]
-    candidates += [model_dir / "model.toml", generated / "model_vars.h", generated / "model_vars.c"]
+    candidates += [model_dir / "model.toml"]
+    candidates += [generated / n for n in ("model_vars.h", "model_vars.c", "model_access.h")]
     for path in candidates:
         if path.name in files:
             raise FmuError(f"Source file name {path.name} occurs in both {files[path.name]} and {path}; sources/ of "

@@ -9,7 +9,6 @@ binary always agree. Used by :mod:`rpsdt_cosim.fmu.build`.
 from __future__ import annotations
 
 import hashlib
-import json
 import math
 import re
 import sys
@@ -30,7 +29,6 @@ else:  # pragma: no cover - Python 3.10
 Start = float | int | bool | str
 
 _TYPES = ("Real", "Integer", "Boolean", "String")
-_C_TYPES = {"Real": "MODEL_REAL", "Integer": "MODEL_INTEGER", "Boolean": "MODEL_BOOLEAN", "String": "MODEL_STRING"}
 # (causality, variability) -> (default initial, allowed initials): FMI 2.0 section 2.2.7, Table 2.
 _INITIALS: dict[tuple[str, str], tuple[str | None, tuple[str, ...]]] = {
     ("parameter", "fixed"): ("exact", ("exact",)),
@@ -59,12 +57,13 @@ _UNITS: dict[str, dict[str, float]] = {
 }
 _BASE_UNIT_KEYS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offset")
 _VAR_KEYS = ("name", "vr", "type", "causality", "variability", "initial", "start", "unit", "min", "max",
-             "description", "depends_on", "count")
+             "description", "depends_on", "count", "field", "computed")
 _MODEL_KEYS = ("modelIdentifier", "description", "guid_seed", "version", "author", "default_experiment",
                "can_interpolate_inputs")
 #: Largest value reference: the glue's vr -> variable lookup is a table of this size + 1.
 MAX_VR = 65535
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+_FIELD = re.compile(r"[A-Za-z_][A-Za-z0-9_]*(\[[0-9]+\])?\Z")
 _LOG_CATEGORY = re.compile(r'LOG_CATEGORY\(\s*\w+\s*,\s*"([^"]+)"\s*,\s*"([^"]*)"\s*\)')
 
 
@@ -85,6 +84,9 @@ class Variable:
     max: float | None
     description: str
     depends_on: tuple[str, ...] | None  # outputs: the inputs it depends on directly; None = all
+    #: The ModelState member holding it, as C after ``s->`` ("m", "aim[0]", "y[3]" for an array
+    #: element); None for a computed variable, which model.c's compute_<type>() returns.
+    field: str | None = None
 
     @property
     def settable_init(self) -> bool:
@@ -204,6 +206,7 @@ def _variables(entry: dict[str, Any], units: dict[str, dict[str, float]], where:
     depends = entry.get("depends_on")
     if depends is not None and (causality != "output" or not isinstance(depends, list)):
         raise FmuError(f"{where}: depends_on must be a list of input names, and only outputs have it.")
+    fields = _fields(entry, name, causality, count, where)
     result = []
     for k, start in enumerate(starts):
         if start is None and needs_start:
@@ -215,8 +218,27 @@ def _variables(entry: dict[str, Any], units: dict[str, dict[str, float]], where:
             causality=causality, variability=variability, initial=initial, initial_given="initial" in entry,
             start=None if start is None else _start(start, type_, bounds, where), unit=unit, min=bounds[0],
             max=bounds[1], description=str(entry.get("description", "")),
-            depends_on=None if depends is None else tuple(str(d) for d in depends)))
+            depends_on=None if depends is None else tuple(str(d) for d in depends), field=fields[k]))
     return result, name
+
+
+def _fields(entry: dict[str, Any], name: str, causality: str, count: int, where: str) -> list[str | None]:
+    """The ModelState member of each element: ``field`` (default: the variable's name), or None if computed.
+
+    An array's field names a C array whose element k holds name[k + 1]; only outputs, locals and
+    calculated parameters may be computed, since whatever the glue may set needs a place to go.
+    """
+    computed = _flag(entry, "computed", where)
+    if computed:
+        if "field" in entry or causality not in ("output", "local", "calculatedParameter"):
+            raise FmuError(f"{where}: computed = true is for outputs, locals and calculated parameters without a "
+                           "field; model.c's compute_<type>() returns the value.")
+        return [None] * count
+    field = entry.get("field", name)
+    if not isinstance(field, str) or not _FIELD.match(field) or ("count" in entry and "[" in field):
+        raise FmuError(f"{where}: field must name a ModelState member as C after 's->' ('m', 'aim[0]'; an array's "
+                       f"field is a C array, without an index), but is {field!r}.")
+    return [f"{field}[{k}]" for k in range(count)] if "count" in entry else [field]
 
 
 def _check_unique(variables: list[Variable], c_names: list[tuple[str, int, int]], path: Path) -> None:
@@ -337,68 +359,6 @@ def _description_xml(spec: ModelSpec, categories: list[tuple[str, str]], guid: s
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
-def c_header(spec: ModelSpec, guid: str) -> str:
-    """``model_vars.h``: identity macros and a ``VR_<name>`` (and ``N_<name>`` for arrays) per variable."""
-    by_vr = {v.vr: v for v in spec.variables}
-    lines = [f"/* model_vars.h - generated from {spec.source.parent.name}/model.toml by rpsdt_cosim.fmu.build;",
-             " * do not edit: change model.toml and rebuild. */",
-             "#ifndef RPSDT_MODEL_VARS_H", "#define RPSDT_MODEL_VARS_H", "",
-             f"#define MODEL_IDENTIFIER {_c_string(spec.identifier)}", f"#define MODEL_GUID {_c_string(guid)}", "",
-             "enum {"]
-    for c_name, first, count in spec.c_names:
-        v = by_vr[first]
-        unit = f" [{v.unit}]" if v.unit else ""
-        lines.append(f"    VR_{c_name} = {first}, /* {v.type} {v.causality}{unit} */")
-        if count:
-            lines.append(f"    N_{c_name} = {count},")
-    lines += ["};", "", "#endif", ""]
-    return "\n".join(lines)
-
-
-def c_table(spec: ModelSpec) -> str:
-    """``model_vars.c``: the variable table ``MODEL_VARS`` and the value-reference index the glue uses."""
-    rows = []
-    for v in spec.variables:
-        fields = [f".name = {_c_string(v.name)}", f".vr = {v.vr}u", f".type = {_C_TYPES[v.type]}",
-                  f".causality = {_c_string(v.causality)}", f".variability = {_c_string(v.variability)}",
-                  f".settable_init = {int(v.settable_init)}", f".settable_step = {int(v.settable_step)}"]
-        if v.min is not None:
-            fields += [".has_min = 1", f".min = {_c_double(v.min)}"]
-        if v.max is not None:
-            fields += [".has_max = 1", f".max = {_c_double(v.max)}"]
-        if v.start is not None:
-            fields.append(".has_start = 1")
-            if v.type == "Real":
-                fields.append(f".start_real = {_c_double(float(v.start))}")
-            elif v.type == "String":
-                fields.append(f".start_string = {_c_string(str(v.start))}")
-            else:
-                fields.append(f".start_int = {int(v.start)}")
-        rows.append("    {" + ", ".join(fields) + "},")
-    size = max(v.vr for v in spec.variables) + 1
-    row_of = {v.vr: i for i, v in enumerate(spec.variables)}
-    index = ", ".join(str(row_of.get(vr, -1)) for vr in range(size))
-    return "\n".join([
-        f"/* model_vars.c - generated from {spec.source.parent.name}/model.toml by rpsdt_cosim.fmu.build;",
-        " * do not edit: change model.toml and rebuild. */",
-        '#include "model_api.h"', "", "const ModelVar MODEL_VARS[] = {", *rows, "};",
-        "const size_t MODEL_N_VARS = sizeof MODEL_VARS / sizeof MODEL_VARS[0];",
-        f"const int MODEL_VR_INDEX[] = {{{index}}};", f"const size_t MODEL_VR_INDEX_SIZE = {size};",
-        f"const char MODEL_VR_RANGES[] = {_c_string(_ranges(sorted(row_of)))};", ""])
-
-
-def build_description(identifier: str, c_files: list[str], compiler_options: str) -> str:
-    """``sources/buildDescription.xml`` (FMI 3.0 format, which FMI 2.0 tools also read)."""
-    root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
-    config = ET.SubElement(root, "BuildConfiguration", {"modelIdentifier": identifier})
-    files = ET.SubElement(config, "SourceFileSet", {"language": "C99", "compilerOptions": compiler_options})
-    for name in c_files:
-        ET.SubElement(files, "SourceFile", {"name": name})
-    ET.SubElement(config, "Library", {"name": "m", "external": "true", "description": "the C math library (-lm)"})
-    ET.indent(root, space="  ")
-    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
-
-
 # ---- small helpers ------------------------------------------------------------------------------------
 
 def _table(value: object, where: str) -> dict[str, Any]:
@@ -473,27 +433,3 @@ def _start_text(value: Start) -> str:
     if isinstance(value, float):
         return repr(value)
     return str(value)
-
-
-def _c_double(x: float) -> str:
-    text = repr(float(x))
-    return text if any(c in text for c in ".eE") else text + ".0"
-
-
-def _c_string(text: str) -> str:
-    # JSON escapes are valid C escapes; "?" is escaped too, so no "??x" trigraph can form
-    return json.dumps(text, ensure_ascii=True).replace("?", "\\?")
-
-
-def _ranges(vrs: list[int]) -> str:
-    """Sorted value references as text: [0, 1, 2, 5, 7, 8] -> "0..2, 5, 7..8"."""
-    parts: list[str] = []
-    first = prev = vrs[0]
-    for vr in [*vrs[1:], None]:
-        if vr is not None and vr == prev + 1:
-            prev = vr
-            continue
-        parts.append(f"{first}..{prev}" if prev > first else str(first))
-        if vr is not None:
-            first = prev = vr
-    return ", ".join(parts)

@@ -38,6 +38,10 @@ LogSink = Callable[[str, str], None]  # (status label, message)
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 _DISCARD = 2
 _FMI2_TERMINATED = 3  # fmi2StatusKind fmi2Terminated
+# fmpy's FMU-state methods: (FMI 2.0 name, FMI 3.0 name), indexed by is_fmi3
+_STATE_METHODS = {"get": ("getFMUstate", "getFMUState"), "set": ("setFMUstate", "setFMUState"),
+                  "free": ("freeFMUstate", "freeFMUState"), "serialize": ("serializeFMUstate", "serializeFMUState"),
+                  "deserialize": ("deSerializeFMUstate", "deserializeFMUState")}
 
 
 @dataclass(frozen=True)
@@ -415,7 +419,7 @@ class FmuInstance:
         """An opaque FMU state (needs canGetAndSetFMUstate); free it with ``free_state``."""
         self._require_state("get the FMU state")
         try:
-            return self._fmu.getFMUState() if self.info.is_fmi3 else self._fmu.getFMUstate()
+            return self._state_call("get")
         except FMICallException as exc:
             raise self._call_error(exc) from exc
 
@@ -440,19 +444,13 @@ class FmuInstance:
         self._last_reals.clear()
         self._terminate_at = None  # a request from a step that the restore takes back
         try:
-            if self.info.is_fmi3:
-                self._fmu.setFMUState(state)
-            else:
-                self._fmu.setFMUstate(state)
+            self._state_call("set", state)
         except FMICallException as exc:
             raise self._call_error(exc) from exc
 
     def free_state(self, state: Any) -> None:
         try:
-            if self.info.is_fmi3:
-                self._fmu.freeFMUState(state)
-            else:
-                self._fmu.freeFMUstate(state)
+            self._state_call("free", state)
         except FMICallException as exc:
             raise self._call_error(exc) from exc
 
@@ -465,9 +463,7 @@ class FmuInstance:
             )
         state = self.get_state()
         try:
-            fmu = self._fmu
-            data = fmu.serializeFMUState(state) if self.info.is_fmi3 else fmu.serializeFMUstate(state)
-            return bytes(data)
+            return bytes(self._state_call("serialize", state))
         except FMICallException as exc:
             raise self._call_error(exc) from exc
         finally:
@@ -477,12 +473,15 @@ class FmuInstance:
         """Restore a state written by ``serialize_state``."""
         self._last_reals.clear()
         try:
-            fmu = self._fmu
-            state = fmu.deserializeFMUState(data) if self.info.is_fmi3 else fmu.deSerializeFMUstate(data)
+            state = self._state_call("deserialize", data)
             self.set_state(state)
             self.free_state(state)
         except FMICallException as exc:
             raise self._call_error(exc) from exc
+
+    def _state_call(self, op: str, *args: Any) -> Any:
+        """fmpy's FMU-state method for ``op`` in this FMU's FMI version (the names differ in case only)."""
+        return getattr(self._fmu, _STATE_METHODS[op][self.info.is_fmi3])(*args)
 
     def _require_state(self, what: str) -> None:
         if not self.info.can_get_and_set_state:
