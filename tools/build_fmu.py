@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
-"""Build the project's FMUs: ``python tools/build_fmu.py [NAME ...] [--force]``.
+"""Build the project's FMUs: ``python tools/build_fmu.py [NAME ...] [--force] [--fmi {2,3}]``.
 
 Each ``models/<name>/`` (a ``model.toml`` and C sources, with the shared FMI glue in ``models/common/``)
-becomes ``fmus/<name>.fmu``; an FMU whose sources have not changed is left alone ("up to date").
+becomes ``fmus/<name>.fmu`` (FMI 2.0), or with ``--fmi 3`` ``fmus/<name>_fmi3.fmu`` (FMI 3.0, the same
+C model); an FMU whose sources have not changed is left alone ("up to date").
 Exit code 0 when every FMU is built or up to date, 3 (``FmuError``) with the reason otherwise.
 """
 
@@ -26,6 +27,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="Build fmus/<name>.fmu from models/<name>/ (C sources + model.toml).")
     parser.add_argument("names", nargs="*", metavar="NAME", help="models to build (default: all)")
     parser.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    parser.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                        help="FMI version: 2 -> fmus/<name>.fmu (default), 3 -> fmus/<name>_fmi3.fmu")
     parser.add_argument("--root", type=Path, default=None,
                         help="project root (default: the folder above this script holding models/common)")
     args = parser.parse_args(argv)
@@ -34,7 +37,7 @@ def main(argv: list[str] | None = None) -> int:
         print("error: no project root found (a folder holding models/common); pass --root", file=sys.stderr)
         return 2
     try:
-        results = build_models(root, args.names or None, force=args.force)
+        results = build_models(root, args.names or None, force=args.force, fmi=args.fmi)
     except FmuError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return exc.exit_code

@@ -20,7 +20,10 @@
 extern "C" {
 #endif
 
-#if defined(_WIN32)
+#if defined(RPSDT_FMI3)
+/* Built as an FMI 3.0 FMU: these functions are the core that glue3.c calls, not exported. */
+#define FMI2_EXPORT
+#elif defined(_WIN32)
 #define FMI2_EXPORT __declspec(dllexport)
 #elif defined(__GNUC__) || defined(__clang__)
 #define FMI2_EXPORT __attribute__((visibility("default")))

@@ -66,6 +66,13 @@ def test_clean_build_then_up_to_date_then_rebuild_on_change(project: Path) -> No
         assert zf.read(build.HASH_MEMBER).decode().strip() == build.source_hash(project, "droptest")
     assert build_models(project, force=True)[0].rebuilt
 
+    three = run_tool(project, "droptest", "--fmi", "3")  # the FMI 3.0 variant beside it, its own hash
+    assert three.returncode == 0, three.stderr
+    assert three.stdout.strip() == "droptest: built (fmus/droptest_fmi3.fmu)"
+    assert run_tool(project, "--fmi", "3").stdout.strip() == "droptest: up to date (fmus/droptest_fmi3.fmu)"
+    assert read_model_description(str(project / "fmus" / "droptest_fmi3.fmu")).fmiVersion == "3.0"
+    assert run_tool(project).stdout.strip() == "droptest: up to date (fmus/droptest.fmu)"
+
 
 def test_a_compiler_warning_fails_the_build_with_the_compilers_message(project: Path) -> None:
     model_c = project / "models" / "droptest" / "model.c"

@@ -1,4 +1,4 @@
-"""Build FMI 2.0 co-simulation FMUs from the C models in ``models/<name>/``.
+"""Build FMI 2.0 (and, on request, FMI 3.0) co-simulation FMUs from the C models in ``models/<name>/``.
 
 Each model folder holds ``model.toml`` (the model's identity and every variable: the one source of
 truth) and its C sources; ``models/common/`` holds the FMI glue shared by all models. For each model:
@@ -15,6 +15,10 @@ truth) and its C sources; ``models/common/`` holds the FMI glue shared by all mo
 
 The build hash covers the model folder, ``models/common``, this module and the compiler command; an
 FMU whose stored hash matches is up to date and is not rebuilt.
+
+``fmi=3`` builds the same model as an FMI 3.0 FMU, ``fmus/<name>_fmi3.fmu``: the FMI 3.0 model
+description (:mod:`rpsdt_cosim.fmu.codegen3`) and ``glue3.c`` over the same FMI 2.0 core, compiled with
+``RPSDT_FMI3`` so that only the fmi3* functions are exported.
 """
 
 from __future__ import annotations
@@ -32,8 +36,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from rpsdt_cosim.errors import FmuError
-from rpsdt_cosim.fmu import codegen, codegen_c
+from rpsdt_cosim.fmu import codegen, codegen3, codegen_c
 from rpsdt_cosim.fmu.codegen import ModelSpec, load_model_spec
+from rpsdt_cosim.fmu.describe import fmi3_platform
 
 __all__ = [
     "BuildResult",
@@ -57,6 +62,9 @@ CFLAGS = (
 )
 _LINK_FLAGS = {"linux": ("-fPIC", "-shared"), "darwin": ("-fPIC", "-dynamiclib"), "win": ("-shared",)}
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)  # fixed timestamps: the same inputs give the same archive
+#: The FMI 3.0 build's suffix of the FMU's file name and build folder (the model identifier stays the name).
+FMI3_SUFFIX = "_fmi3"
+_FMI3_ONLY = ("glue3.c", "fmi3_abi.h")  # left out of FMI 2.0 builds
 
 
 @dataclass(frozen=True)
@@ -92,8 +100,11 @@ def fmi_platform() -> tuple[str, str]:
                    "and win only.")
 
 
-def build_models(root: Path, names: Sequence[str] | None = None, force: bool = False) -> list[BuildResult]:
+def build_models(root: Path, names: Sequence[str] | None = None, force: bool = False,
+                 fmi: int = 2) -> list[BuildResult]:
     """Build the models under ``root/models`` (all of them, or those in ``names``) into ``root/fmus``.
+
+    ``fmi = 3`` builds the FMI 3.0 variants, ``fmus/<name>_fmi3.fmu``.
 
     A model whose FMU is up to date is skipped (``rebuilt=False``) unless ``force``. Raises
     :class:`FmuError` for an unknown model name, a bad ``model.toml``, a compiler error (with the
@@ -106,7 +117,9 @@ def build_models(root: Path, names: Sequence[str] | None = None, force: bool = F
         if name not in available:
             raise FmuError(f"No model '{name}' in {root / 'models'} (available: {', '.join(available) or 'none'}); "
                            "a model is a folder with a model.toml.")
-    return [build_model(root, name, force) for name in names]
+    if fmi not in (2, 3):
+        raise FmuError(f"FMI version {fmi} cannot be built: choose 2 or 3.")
+    return [build_model(root, name, force, fmi) for name in names]
 
 
 def available_models(root: Path) -> list[str]:
@@ -118,17 +131,29 @@ def available_models(root: Path) -> list[str]:
                   if d.is_dir() and d.name != "common" and (d / "model.toml").is_file())
 
 
-def build_model(root: Path, name: str, force: bool = False) -> BuildResult:
-    """Build ``root/models/<name>`` into ``root/fmus/<name>.fmu`` unless it is up to date."""
-    fmu_path = root / "fmus" / f"{name}.fmu"
-    digest = source_hash(root, name)
+def build_model(root: Path, name: str, force: bool = False, fmi: int = 2) -> BuildResult:
+    """Build ``root/models/<name>`` into ``root/fmus/<name>.fmu`` (``<name>_fmi3.fmu``) unless it is up to date."""
+    stem = name + (FMI3_SUFFIX if fmi == 3 else "")
+    fmu_path = root / "fmus" / f"{stem}.fmu"
+    digest = source_hash(root, name, fmi)
     if not force and _stored_hash(fmu_path) == digest:
         return BuildResult(name, fmu_path, rebuilt=False)
-    with _lock(root / "build" / f".{name}.lock"):
+    with _lock(root / "build" / f".{stem}.lock"):
         if not force and _stored_hash(fmu_path) == digest:  # built by another process meanwhile
             return BuildResult(name, fmu_path, rebuilt=False)
-        _build(root, name, digest, fmu_path)
+        _build(root, name, digest, fmu_path, fmi)
     return BuildResult(name, fmu_path, rebuilt=True)
+
+
+def _project_model(path: Path) -> tuple[Path, str, int] | None:
+    """(root, model name, FMI version) if ``path`` is ``<root>/fmus/<name>[_fmi3].fmu`` of a model in ``<root>``."""
+    if path.suffix.lower() != ".fmu" or path.parent.name != "fmus":
+        return None
+    root, stem = path.parent.parent, path.stem
+    name, fmi = (stem.removesuffix(FMI3_SUFFIX), 3) if stem.endswith(FMI3_SUFFIX) else (stem, 2)
+    if (root / "models" / "common").is_dir() and (root / "models" / name / "model.toml").is_file():
+        return root, name, fmi
+    return None
 
 
 def ensure_fmu(fmu_path: Path) -> Path:
@@ -139,11 +164,10 @@ def ensure_fmu(fmu_path: Path) -> Path:
     the file is missing and there is no model source to build it from.
     """
     path = Path(fmu_path).expanduser().absolute()
-    if path.suffix.lower() == ".fmu" and path.parent.name == "fmus":
-        root = path.parent.parent
-        if (root / "models" / "common").is_dir() and (root / "models" / path.stem / "model.toml").is_file():
-            build_model(root, path.stem)
-            return path
+    project = _project_model(path)
+    if project is not None:
+        build_model(project[0], project[1], fmi=project[2])
+        return path
     if path.is_file():
         return path
     raise FmuError(
@@ -155,21 +179,19 @@ def ensure_fmu(fmu_path: Path) -> Path:
 
 def needs_build(fmu_path: Path) -> bool:
     """True if :func:`ensure_fmu` would compile ``fmu_path`` (a project FMU missing or older than its sources)."""
-    path = Path(fmu_path).expanduser().absolute()
-    if path.suffix.lower() != ".fmu" or path.parent.name != "fmus":
+    project = _project_model(Path(fmu_path).expanduser().absolute())
+    if project is None:
         return False
-    root = path.parent.parent
-    if not ((root / "models" / "common").is_dir() and (root / "models" / path.stem / "model.toml").is_file()):
-        return False
-    return _stored_hash(path) != source_hash(root, path.stem)
+    root, name, fmi = project
+    return _stored_hash(Path(fmu_path).expanduser().absolute()) != source_hash(root, name, fmi)
 
 
-def source_hash(root: Path, name: str) -> str:
+def source_hash(root: Path, name: str, fmi: int = 2) -> str:
     """SHA-256 over everything a build of ``name`` depends on (sources, this module, compiler command)."""
     h = hashlib.sha256()
-    h.update(f"rpsdt-cosim FMU build format {BUILD_FORMAT}\0{fmi_platform()}\0".encode())
+    h.update(f"rpsdt-cosim FMU build format {BUILD_FORMAT}\0{fmi_platform()}\0FMI {fmi}\0".encode())
     h.update("\0".join(_compiler()).encode() + b"\0")
-    for module in (Path(__file__), Path(codegen.__file__), Path(codegen_c.__file__)):
+    for module in (Path(__file__), Path(codegen.__file__), Path(codegen_c.__file__), Path(codegen3.__file__)):
         h.update(module.read_bytes())
     models = root / "models"
     for folder in (models / "common", models / name):
@@ -182,18 +204,20 @@ def source_hash(root: Path, name: str) -> str:
 
 # ---- the build itself ------------------------------------------------------------------------------
 
-def _build(root: Path, name: str, digest: str, fmu_path: Path) -> None:
+def _build(root: Path, name: str, digest: str, fmu_path: Path, fmi: int) -> None:
     spec = load_model_spec(root / "models" / name)
     if spec.identifier != name:
         raise FmuError(f"{spec.source}: modelIdentifier '{spec.identifier}' must equal the folder name '{name}'.")
     common = root / "models" / "common"
-    out = root / "build" / name
+    out = root / "build" / fmu_path.stem
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir(parents=True)
     categories = codegen.read_log_categories(common / "log_categories.h")
     sources = _sources_for_fmu(common, spec.source.parent, out)
+    if fmi == 2:
+        sources = {n: p for n, p in sources.items() if n not in _FMI3_ONLY}
     c_names = sorted(n for n in sources if n.endswith(".c"))
-    xml, guid = codegen.model_description(spec, categories, c_names)
+    xml, guid = codegen.model_description(spec, categories, c_names, fmi)
     generated = {
         "modelDescription.xml": xml,
         "model_vars.h": codegen_c.c_header(spec, guid),
@@ -204,21 +228,24 @@ def _build(root: Path, name: str, digest: str, fmu_path: Path) -> None:
         (out / file_name).write_text(text, encoding="utf-8")
 
     c_files = [p for p in sources.values() if p.suffix == ".c"]
-    build_xml = codegen_c.build_description(spec.identifier, c_names, " ".join(CFLAGS))
+    defines = ("RPSDT_FMI3",) if fmi == 3 else ()
+    build_xml = codegen_c.build_description(spec.identifier, c_names, " ".join(CFLAGS), defines)
     (out / "buildDescription.xml").write_text(build_xml, encoding="utf-8")
     sources["buildDescription.xml"] = out / "buildDescription.xml"
 
     platform, suffix = fmi_platform()
+    if fmi == 3:
+        platform = fmi3_platform()
     library = out / "binaries" / platform / f"{spec.identifier}{suffix}"
     library.parent.mkdir(parents=True)
-    _compile(name, c_files, [common, spec.source.parent, out], library)
+    _compile(name, c_files, [common, spec.source.parent, out], library, defines)
 
     members: list[tuple[str, bytes]] = [("modelDescription.xml", xml.encode("utf-8")),
                                         (f"binaries/{platform}/{library.name}", library.read_bytes())]
     members += [(f"sources/{n}", p.read_bytes()) for n, p in sorted(sources.items())]
     members.append((HASH_MEMBER, f"{digest}\n".encode()))
     fmu_path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = fmu_path.with_name(f".{name}.{os.getpid()}.tmp.fmu")
+    tmp = fmu_path.with_name(f".{fmu_path.stem}.{os.getpid()}.tmp.fmu")
     try:
         _write_zip(tmp, members)
         _validate(tmp, fmu_path)
@@ -246,9 +273,10 @@ def _compiler() -> list[str]:
     return shlex.split(os.environ.get("CC", "")) or ["cc"]
 
 
-def _compile(name: str, c_files: list[Path], include_dirs: list[Path], library: Path) -> None:
+def _compile(name: str, c_files: list[Path], include_dirs: list[Path], library: Path,
+             defines: Sequence[str] = ()) -> None:
     platform_key = next(k for k in _LINK_FLAGS if fmi_platform()[0].startswith(k))
-    command = [*_compiler(), *CFLAGS, *_LINK_FLAGS[platform_key]]
+    command = [*_compiler(), *CFLAGS, *_LINK_FLAGS[platform_key], *(f"-D{d}" for d in defines)]
     for folder in include_dirs:
         command += ["-I", str(folder)]
     command += ["-o", str(library), *(str(p) for p in c_files), "-lm"]

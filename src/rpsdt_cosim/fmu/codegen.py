@@ -277,14 +277,21 @@ def read_log_categories(header: Path) -> list[tuple[str, str]]:
 
 
 def model_description(spec: ModelSpec, categories: list[tuple[str, str]],
-                      source_files: Sequence[str] = ()) -> tuple[str, str]:
-    """The FMI 2.0 ``modelDescription.xml`` text and its GUID (derived from the XML's content).
+                      source_files: Sequence[str] = (), fmi: int = 2) -> tuple[str, str]:
+    """The ``modelDescription.xml`` text and its GUID (derived from the XML's content).
 
-    ``source_files`` (the C files in ``sources/``) are listed as the co-simulation interface's
-    ``SourceFiles``: FMI 2.0 importers such as ``fmpy compile`` rebuild the binary from that list.
+    ``fmi`` is 2 or 3 (:func:`rpsdt_cosim.fmu.codegen3.description_xml3`; the GUID is then the
+    ``instantiationToken``). ``source_files`` (the C files in ``sources/``) are listed as the FMI 2.0
+    co-simulation interface's ``SourceFiles``: FMI 2.0 importers such as ``fmpy compile`` rebuild the
+    binary from that list (FMI 3.0 has ``sources/buildDescription.xml`` only).
     """
     placeholder = "{00000000-0000-0000-0000-000000000000}"
-    text = _description_xml(spec, categories, placeholder, source_files)
+    if fmi == 3:
+        from rpsdt_cosim.fmu.codegen3 import description_xml3
+
+        text = description_xml3(spec, categories, placeholder)
+    else:
+        text = _description_xml(spec, categories, placeholder, source_files)
     digest = hashlib.sha256(text.encode("utf-8")).hexdigest()
     guid = "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, f"{spec.guid_seed}:{digest}")) + "}"
     return text.replace(placeholder, guid, 1), guid
@@ -307,17 +314,7 @@ def _description_xml(spec: ModelSpec, categories: list[tuple[str, str]], guid: s
         files = ET.SubElement(cosim, "SourceFiles")
         for name in source_files:
             ET.SubElement(files, "File", {"name": name})
-    used_units = sorted({v.unit for v in spec.variables if v.unit is not None})
-    if used_units:
-        unit_defs = ET.SubElement(root, "UnitDefinitions")
-        for unit in used_units:
-            exps = {k: _num(x) for k, x in spec.units[unit].items() if x != 0}
-            ET.SubElement(ET.SubElement(unit_defs, "Unit", {"name": unit}), "BaseUnit", exps)
-    log = ET.SubElement(root, "LogCategories")
-    for name, description in categories:
-        ET.SubElement(log, "Category", {"name": name, "description": description})
-    if spec.experiment:
-        ET.SubElement(root, "DefaultExperiment", {k: _num(x) for k, x in spec.experiment.items()})
+    add_units_categories_experiment(root, spec, categories)
     variables = ET.SubElement(root, "ModelVariables")
     for v in spec.variables:
         attrs = {"name": v.name, "valueReference": str(v.vr), "description": v.description,
@@ -357,6 +354,21 @@ def _description_xml(spec: ModelSpec, categories: list[tuple[str, str]], guid: s
             ET.SubElement(iu, "Unknown", {"index": str(index[v.name])})
     ET.indent(root, space="  ")
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def add_units_categories_experiment(root: ET.Element, spec: ModelSpec, categories: list[tuple[str, str]]) -> None:
+    """``UnitDefinitions``, ``LogCategories`` and ``DefaultExperiment``: the same elements in FMI 2.0 and 3.0."""
+    used_units = sorted({v.unit for v in spec.variables if v.unit is not None})
+    if used_units:
+        unit_defs = ET.SubElement(root, "UnitDefinitions")
+        for unit in used_units:
+            exps = {k: _num(x) for k, x in spec.units[unit].items() if x != 0}
+            ET.SubElement(ET.SubElement(unit_defs, "Unit", {"name": unit}), "BaseUnit", exps)
+    log = ET.SubElement(root, "LogCategories")
+    for name, description in categories:
+        ET.SubElement(log, "Category", {"name": name, "description": description})
+    if spec.experiment:
+        ET.SubElement(root, "DefaultExperiment", {k: _num(x) for k, x in spec.experiment.items()})
 
 
 # ---- small helpers ------------------------------------------------------------------------------------

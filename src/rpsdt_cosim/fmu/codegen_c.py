@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 
 from rpsdt_cosim.fmu.codegen import ModelSpec, Variable
 
@@ -166,13 +167,16 @@ def _array_field(group: list[Variable]) -> str:
     return field[:field.index("[")]
 
 
-def build_description(identifier: str, c_files: list[str], compiler_options: str) -> str:
+def build_description(identifier: str, c_files: list[str], compiler_options: str,
+                      defines: Sequence[str] = ()) -> str:
     """``sources/buildDescription.xml`` (FMI 3.0 format, which FMI 2.0 tools also read)."""
     root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
     config = ET.SubElement(root, "BuildConfiguration", {"modelIdentifier": identifier})
     files = ET.SubElement(config, "SourceFileSet", {"language": "C99", "compilerOptions": compiler_options})
     for name in c_files:
         ET.SubElement(files, "SourceFile", {"name": name})
+    for define in defines:
+        ET.SubElement(files, "PreprocessorDefinition", {"name": define})
     ET.SubElement(config, "Library", {"name": "m", "external": "true", "description": "the C math library (-lm)"})
     ET.indent(root, space="  ")
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"

@@ -170,7 +170,8 @@ def _binary_platforms(names: list[str]) -> tuple[str, ...]:
     return tuple(sorted(found))
 
 
-def _fmi3_platform() -> str:
+def fmi3_platform() -> str:
+    """This machine's FMI 3.0 binaries folder, e.g. ``x86_64-linux``."""
     machine = platform.machine().lower()
     arch = {"amd64": "x86_64", "x86_64": "x86_64", "arm64": "aarch64", "aarch64": "aarch64"}.get(machine, machine)
     system = {"Linux": "linux", "Darwin": "darwin", "Windows": "windows"}.get(platform.system(), "linux")
@@ -203,7 +204,7 @@ def describe_fmu(path: Path) -> FmuInfo:
     with zipfile.ZipFile(path) as archive:
         check_unpacked_size(path, archive)
         platforms = _binary_platforms(archive.namelist())
-    wanted = _fmi3_platform() if md.fmiVersion.startswith("3") else current_platform()
+    wanted = fmi3_platform() if md.fmiVersion.startswith("3") else current_platform()
     if wanted not in platforms:
         listed = ", ".join(platforms) if platforms else "none"
         raise FmuError(

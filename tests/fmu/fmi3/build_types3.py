@@ -16,7 +16,7 @@ from pathlib import Path
 
 import fmpy
 
-from rpsdt_cosim.fmu.describe import _fmi3_platform
+from rpsdt_cosim.fmu.describe import fmi3_platform
 
 SOURCES = (Path(__file__).with_name("types3.c"), Path(__file__).with_name("types3_unsupported.c"))
 TOKEN = "{types3-0001}"
@@ -89,5 +89,5 @@ def build_types3(out_dir: Path, variable_step: bool = True) -> Path:
     fmu = out_dir / f"{name}.fmu"
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as archive:
         archive.writestr("modelDescription.xml", model_description(variable_step))
-        archive.write(library, f"binaries/{_fmi3_platform()}/types3.so")
+        archive.write(library, f"binaries/{fmi3_platform()}/types3.so")
     return fmu
