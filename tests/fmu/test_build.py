@@ -100,9 +100,11 @@ def test_a_compiler_warning_fails_the_build_with_the_compilers_message(project: 
         ('max = 2\n', 'max = 2.5\n', "max of an Integer must be an integer"),
         ('name = "F_c"\n', 'name = "F_c"\ncomputed = true\n', "('F_c'): computed = true is for outputs, locals"),
         ('name = "m"\n', 'name = "m"\nfield = "s->m"\n', "('m'): field must name a ModelState member"),
+        ('[model.default_experiment]', '[model.reference]\nstart = { z = 1.0 }\n\n[model.default_experiment]',
+         "[model.reference] start: 'z' is not a variable that takes a start value"),
     ],
     ids=["typo", "duplicate-vr", "no-start", "unit", "depends-on", "causality", "integer-bound", "computed-input",
-         "bad-field"],
+         "bad-field", "reference-start"],
 )
 def test_a_bad_model_toml_names_the_file_entry_and_key(project: Path, old: str, new: str, expected: str) -> None:
     toml = project / "models" / "droptest" / "model.toml"

@@ -196,6 +196,8 @@ def source_hash(root: Path, name: str, fmi: int = 2) -> str:
     models = root / "models"
     for folder in (models / "common", models / name):
         for path in _source_files(folder):
+            if path.name.endswith("_ref.csv"):  # the reference result is checked against the FMU, not built into it
+                continue
             data = path.read_bytes()
             h.update(f"{path.relative_to(models).as_posix()}\0{len(data)}\0".encode())
             h.update(data)

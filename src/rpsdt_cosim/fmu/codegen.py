@@ -59,7 +59,7 @@ _BASE_UNIT_KEYS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad", "factor", "offs
 _VAR_KEYS = ("name", "vr", "type", "causality", "variability", "initial", "start", "unit", "min", "max",
              "description", "depends_on", "count", "field", "computed")
 _MODEL_KEYS = ("modelIdentifier", "description", "guid_seed", "version", "author", "default_experiment",
-               "can_interpolate_inputs")
+               "can_interpolate_inputs", "reference")
 #: Largest value reference: the glue's vr -> variable lookup is a table of this size + 1.
 MAX_VR = 65535
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
@@ -116,6 +116,8 @@ class ModelSpec:
     #: canInterpolateInputs: the model takes first derivatives of its Real inputs (model.c provides
     #: MODEL_DEF.set_real_derivative).
     can_interpolate_inputs: bool = False
+    #: [model.reference] start: start values of the stored reference result (<name>_ref.csv), by name.
+    reference_start: tuple[tuple[str, Start], ...] = ()
 
 
 def load_model_spec(model_dir: Path) -> ModelSpec:
@@ -158,7 +160,23 @@ def load_model_spec(model_dir: Path) -> ModelSpec:
                      guid_seed=str(model.get("guid_seed", f"rpsdt-cosim/{identifier}")),
                      version=str(model.get("version", "1.0")), author=str(model.get("author", "")),
                      variables=tuple(variables), c_names=tuple(c_names), units=units, experiment=experiment,
-                     can_interpolate_inputs=_flag(model, "can_interpolate_inputs", f"{path}: [model]"))
+                     can_interpolate_inputs=_flag(model, "can_interpolate_inputs", f"{path}: [model]"),
+                     reference_start=_reference_start(model, variables, path))
+
+
+def _reference_start(model: dict[str, Any], variables: list[Variable], path: Path) -> tuple[tuple[str, Start], ...]:
+    where = f"{path}: [model.reference]"
+    reference = _table(model.get("reference", {}), where)
+    _no_unknown_keys(reference, ("start",), where)
+    start = _table(reference.get("start", {}), f"{where} start")
+    by_name = {v.name: v for v in variables}
+    for name, value in start.items():
+        var = by_name.get(name)
+        if var is None or not var.settable_init:
+            raise FmuError(f"{where} start: '{name}' is not a variable that takes a start value "
+                           "(a parameter or an input).")
+        _start(value, var.type, [var.min, var.max], f"{where} start '{name}'")
+    return tuple(start.items())
 
 
 def _flag(table: dict[str, Any], key: str, where: str) -> bool:
