@@ -6,6 +6,9 @@ the tolerance asked of them, 1e-12 m, is that of the third-party FMI 3.0 plate s
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -150,3 +153,20 @@ def test_the_aar_models_build_for_fmi3_with_the_same_outputs(name: str, stop_s: 
     for out in outputs:
         np.testing.assert_array_equal(r3[out], r2[out], err_msg=out)
     assert np.ptp(r3[outputs[0]]) > 0.0  # something moved
+
+
+@pytest.mark.skipif(shutil.which("cmake") is None, reason="fmpy compile needs CMake")
+def test_fmpy_compile_rebuilds_the_fmi3_fmu_from_its_build_description(droptest3: Path, tmp_path: Path) -> None:
+    """FMI 3.0 lists the sources in sources/buildDescription.xml only; fmpy compile builds from it."""
+    stripped = tmp_path / "droptest_fmi3.fmu"
+    with zipfile.ZipFile(droptest3) as archive, zipfile.ZipFile(stripped, "w") as out:
+        for name in archive.namelist():
+            if not name.startswith("binaries/"):
+                out.writestr(name, archive.read(name))
+    subprocess.run([sys.executable, "-m", "fmpy", "compile", str(stripped)], check=True, capture_output=True,
+                   timeout=600, cwd=tmp_path)
+    kw = {"stop_time": 0.2, "output_interval": 1e-3, "start_values": {"F_c": 20.0, "integrator": 1}}
+    ours, rebuilt = simulate_fmu(str(droptest3), **kw), simulate_fmu(str(stripped), **kw)
+    assert ours["z"][-1] < 0.205
+    for name in ("z", "v"):  # another compiler command, the same C: the same numbers to rounding
+        np.testing.assert_allclose(rebuilt[name], ours[name], rtol=1e-12, atol=1e-15)
