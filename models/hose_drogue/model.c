@@ -322,10 +322,6 @@ static fmi2Status set_real_derivative(ModelState *s, fmi2ValueReference vr, int 
     return fmi2OK;
 }
 
-const ModelDef MODEL_DEF = {
-    .state_size = sizeof(ModelState),
-    .initialize = initialize,
-    .step = step,
-    MODEL_ACCESSORS,
-    .set_real_derivative = set_real_derivative,
-};
+/* the physics above, the generated accessors (model_access.h) and the input derivatives */
+const ModelDef MODEL_DEF = {.state_size = sizeof(ModelState), .initialize = initialize, .step = step,
+                            MODEL_ACCESSORS, .set_real_derivative = set_real_derivative};

@@ -129,9 +129,6 @@ static fmi2Status compute_real(const ModelState *s, fmi2ValueReference vr, doubl
     return fmi2OK;
 }
 
-const ModelDef MODEL_DEF = {
-    .state_size = sizeof(ModelState),
-    .initialize = initialize,
-    .step = step,
-    MODEL_ACCESSORS,
-};
+/* the physics above and the generated accessors (model_access.h) */
+const ModelDef MODEL_DEF = {.state_size = sizeof(ModelState), .initialize = initialize, .step = step,
+                            MODEL_ACCESSORS};

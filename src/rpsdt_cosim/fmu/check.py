@@ -78,18 +78,32 @@ def _fed_roles(sc: Scenario, sub: SubstructureSpec) -> set[str]:
     return roles
 
 
+# table -> (causalities it may name, why, the roles that need a Real/Float, what those need)
+_ROLE_RULES: dict[str, tuple[tuple[str, ...], str, Any, str]] = {
+    "outputs": (("output", "local"), "an output role reads the FMU, so it needs an output (or local) variable",
+                POSE_ROLES, "the pose role '{role}' needs a Real/Float variable"),
+    "inputs": (("input",), "an input role writes into the FMU while it runs, so it needs an input variable",
+               WRENCH_ROLES, "the wrench role '{role}' needs a Real/Float input"),
+}
+
+
+def _check_role(info: FmuInfo, sub: SubstructureSpec, where: Where, table: str, role: str, name: str) -> None:
+    """An output or input role: the variable's causality, a numeric scalar, Real/Float for pose and wrench."""
+    fmu = f"FMU {sub.fmu_path.name}"
+    causalities, why, real_roles, needs = _ROLE_RULES[table]
+    element = _element(info, sub, name, where, table, role)
+    var = element.variable
+    if var.causality not in causalities:
+        raise where.error(f"{fmu}: {_what(element)}; {why}.", table, role)
+    _numeric_scalar(element, where, fmu, table, role)
+    if role in real_roles and var.kind != "real":
+        raise where.error(f"{fmu}: {needs.format(role=role)}; {_what(element)}.", table, role)
+
+
 def _check_substructure(sc: Scenario, sub: SubstructureSpec, info: FmuInfo, where: Where) -> None:
     fmu = f"FMU {sub.fmu_path.name}"
     for role, name in sub.outputs.items():
-        element = _element(info, sub, name, where, "outputs", role)
-        var = element.variable
-        if var.causality not in ("output", "local"):
-            raise where.error(f"{fmu}: {_what(element)}; an output role reads the FMU, so it needs an output "
-                              "(or local) variable.", "outputs", role)
-        _numeric_scalar(element, where, fmu, "outputs", role)
-        if role in POSE_ROLES and var.kind != "real":
-            raise where.error(f"{fmu}: the pose role '{role}' needs a Real/Float variable; {_what(element)}.",
-                              "outputs", role)
+        _check_role(info, sub, where, "outputs", role, name)
     fed = _fed_roles(sc, sub)
     for role, name in sub.inputs.items():
         if role not in fed:
@@ -99,15 +113,7 @@ def _check_substructure(sc: Scenario, sub: SubstructureSpec, info: FmuInfo, wher
                 f"{', '.join(known)} here; wire other inputs in [connections]."
                 + (close_match_hint(role, known) if difflib.get_close_matches(role, known, 1, 0.6) else ""),
                 "inputs", role)
-        element = _element(info, sub, name, where, "inputs", role)
-        var = element.variable
-        if var.causality != "input":
-            raise where.error(f"{fmu}: {_what(element)}; an input role writes into the FMU while it runs, so it "
-                              "needs an input variable.", "inputs", role)
-        _numeric_scalar(element, where, fmu, "inputs", role)
-        if role in WRENCH_ROLES and var.kind != "real":
-            raise where.error(f"{fmu}: the wrench role '{role}' needs a Real/Float input; {_what(element)}.",
-                              "inputs", role)
+        _check_role(info, sub, where, "inputs", role, name)
     for name, value in sub.start.items():
         _check_start(info, sub, name, value, where)
     for role, name in sub.parameters.items():

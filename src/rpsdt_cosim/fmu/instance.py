@@ -38,6 +38,9 @@ LogSink = Callable[[str, str], None]  # (status label, message)
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 _DISCARD = 2
 _FMI2_TERMINATED = 3  # fmi2StatusKind fmi2Terminated
+# a value written to an FMU variable of this kind (the master's floats become integers and booleans)
+_CONVERT: dict[str, Callable[[Any], Any]] = {"integer": lambda v: round(v) if isinstance(v, float) else int(v),
+                                             "boolean": bool, "real": float}
 # fmpy's FMU-state methods: (FMI 2.0 name, FMI 3.0 name), indexed by is_fmi3
 _STATE_METHODS = {"get": ("getFMUstate", "getFMUState"), "set": ("setFMUstate", "setFMUState"),
                   "free": ("freeFMUstate", "freeFMUState"), "serialize": ("serializeFMUstate", "serializeFMUState"),
@@ -264,14 +267,8 @@ class FmuInstance:
         if type_kind(fmi_type) == "real" and fmi_type != "Float32" and len(values) == len(value_references):
             self.set_reals(value_references, [float(v) for v in values])
             return
-        converted: list[Any] = list(values)
-        kind = type_kind(fmi_type)
-        if kind == "integer":
-            converted = [round(v) if isinstance(v, float) else int(v) for v in values]
-        elif kind == "boolean":
-            converted = [bool(v) for v in values]
-        elif kind == "real":
-            converted = [float(v) for v in values]
+        convert = _CONVERT.get(type_kind(fmi_type))
+        converted = [convert(v) for v in values] if convert is not None else list(values)
         try:
             self._accessor("set", fmi_type)(list(value_references), converted)
         except FMICallException as exc:
@@ -485,9 +482,7 @@ class FmuInstance:
 
     def _require_state(self, what: str) -> None:
         if not self.info.can_get_and_set_state:
-            raise FmuError(
-                f"FMU '{self.name}' ({self.info.path}) cannot {what} (canGetAndSetFMUstate is false)."
-            )
+            raise FmuError(f"FMU '{self.name}' ({self.info.path}) cannot {what} (canGetAndSetFMUstate is false).")
 
     # -- errors -----------------------------------------------------------------------------------------
     def _log_tail(self) -> str:

@@ -148,16 +148,22 @@ class Substructure:
 
     def set_inputs(self, values: Mapping[str, float]) -> None:
         """Set input roles (unknown roles are ignored: not every body takes every wrench component)."""
+        for role, value in values.items():
+            if role not in self._input_vrs and role in self._inputs:  # written every time: a restored state
+                self._set_other(self._inputs[role], value)  # may hold another value
+        vrs, vals = self._real_inputs(values)
+        if vrs:
+            self.fmu.set_reals(vrs, vals)
+
+    def _real_inputs(self, values: Mapping[str, float]) -> tuple[list[int], list[float]]:
+        """The value references and values of the roles mapped to Real/Float64 scalar inputs."""
         vrs, vals = [], []
         for role, value in values.items():
             vr = self._input_vrs.get(role)
             if vr is not None:
                 vrs.append(vr)
                 vals.append(value)
-            elif role in self._inputs:  # written every time: a restored state may hold another value
-                self._set_other(self._inputs[role], value)
-        if vrs:
-            self.fmu.set_reals(vrs, vals)
+        return vrs, vals
 
     def _set_other(self, element: Element, value: float) -> None:
         var = element.variable
@@ -170,12 +176,7 @@ class Substructure:
 
     def set_input_derivatives(self, rates: Mapping[str, float]) -> None:
         """First time derivatives of input roles over the next steps (only for ``can_interpolate_inputs``)."""
-        vrs, vals = [], []
-        for role, value in rates.items():
-            vr = self._input_vrs.get(role)
-            if vr is not None:
-                vrs.append(vr)
-                vals.append(value)
+        vrs, vals = self._real_inputs(rates)
         if vrs:
             self.fmu.set_real_input_derivatives(vrs, vals)
 
