@@ -24,7 +24,7 @@
 #include <string.h>
 
 #include "fmi3_abi.h"
-#include "model_api.h"
+#include "glue_internal.h"
 
 /* The core's arrays are passed through unchanged where the element types have the same size. */
 typedef char check_vr_size[sizeof(fmi2ValueReference) == sizeof(fmi3ValueReference) ? 1 : -1];
@@ -143,8 +143,25 @@ static fmi3Status check_scalars(fmi3Instance instance, const char *fn, size_t nv
         return (fmi3Status)(call);                                                                    \
     } while (0)
 
+/* time (the independent variable, MODEL_TIME_VR) is the core's clock; everything else the core's values */
 fmi3Status fmi3GetFloat64(FMI3_VRS, fmi3Float64 values[], size_t nValues) {
-    VALUE_CALL("fmi3GetFloat64", fmi2GetReal(core(instance), valueReferences, nValueReferences, values));
+    size_t i;
+    for (i = 0; i < nValueReferences && valueReferences != NULL; ++i) {
+        if (valueReferences[i] == MODEL_TIME_VR) break;
+    }
+    if (valueReferences == NULL || i == nValueReferences) {
+        VALUE_CALL("fmi3GetFloat64", fmi2GetReal(core(instance), valueReferences, nValueReferences, values));
+    }
+    if (check_scalars(instance, "fmi3GetFloat64", nValueReferences, nValues) != fmi3OK) return fmi3Error;
+    if (core(instance) == NULL || values == NULL) return refuse(instance, "fmi3GetFloat64: values is NULL");
+    for (i = 0; i < nValueReferences; ++i) {
+        if (valueReferences[i] == MODEL_TIME_VR) {
+            values[i] = glue_time((const ModelEnv *)core(instance));
+        } else if (fmi2GetReal(core(instance), &valueReferences[i], 1, &values[i]) > fmi2Warning) {
+            return fmi3Error;
+        }
+    }
+    return fmi3OK;
 }
 fmi3Status fmi3SetFloat64(FMI3_VRS, const fmi3Float64 values[], size_t nValues) {
     VALUE_CALL("fmi3SetFloat64", fmi2SetReal(core(instance), valueReferences, nValueReferences, values));

@@ -107,6 +107,7 @@ def test_the_fmi3_layer_refuses_what_it_does_not_offer(droptest3: Path, tmp_path
         fmu.setFMUState(state)
         fmu.doStep(0.0, 0.01)
         assert fmu.getFloat64([8]) == [z1] and z1 < 0.205
+        assert fmu.getFloat64([13, 8]) == [0.01, z1]  # time (the independent variable) from the core's clock
         assert fmu.getInt32([11]) == [50] and fmu.getInt32([6]) == [0]  # n_substeps at h = 0.2 ms, integrator
         data = fmu.serializeFMUState(state)
         fmu.freeFMUState(state)

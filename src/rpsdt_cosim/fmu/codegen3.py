@@ -33,10 +33,7 @@ def description_xml3(spec: ModelSpec, categories: list[tuple[str, str]], token: 
         "hasEventMode": "false"})
     add_units_categories_experiment(root, spec, categories)
     variables = ET.SubElement(root, "ModelVariables")
-    # FMI 3.0 has one independent variable, time; it has no value in the core, so it takes the first
-    # free value reference after the model's (getting it is refused like any unknown reference).
-    time_vr = max(v.vr for v in spec.variables) + 1
-    ET.SubElement(variables, "Float64", {"name": "time", "valueReference": str(time_vr),
+    ET.SubElement(variables, "Float64", {"name": "time", "valueReference": str(time_value_reference(spec)),
                                          "causality": "independent", "variability": "continuous",
                                          "description": "Simulation time"})
     for v in spec.variables:
@@ -50,6 +47,14 @@ def description_xml3(spec: ModelSpec, categories: list[tuple[str, str]], token: 
             ET.SubElement(structure, "InitialUnknown", {"valueReference": str(v.vr)})
     ET.indent(root, space="  ")
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def time_value_reference(spec: ModelSpec) -> int:
+    """The value reference of FMI 3.0's independent variable, time: the first free one after the model's.
+
+    glue3.c answers it from the core's clock (``MODEL_TIME_VR`` in model_vars.h); no model variable holds it.
+    """
+    return max(v.vr for v in spec.variables) + 1
 
 
 def _variable(parent: ET.Element, v: Variable) -> None:

@@ -15,6 +15,7 @@ import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 
 from rpsdt_cosim.fmu.codegen import ModelSpec, Variable
+from rpsdt_cosim.fmu.codegen3 import time_value_reference
 
 _C_TYPES = {"Real": "MODEL_REAL", "Integer": "MODEL_INTEGER", "Boolean": "MODEL_BOOLEAN", "String": "MODEL_STRING"}
 # model type -> (suffix of the accessor names, C type of one value)
@@ -26,7 +27,9 @@ def c_header(spec: ModelSpec, guid: str) -> str:
     """``model_vars.h``: identity macros and a ``VR_<name>`` (and ``N_<name>`` for arrays) per variable."""
     by_vr = {v.vr: v for v in spec.variables}
     lines = [*_banner("model_vars.h", spec), "#ifndef RPSDT_MODEL_VARS_H", "#define RPSDT_MODEL_VARS_H", "",
-             f"#define MODEL_IDENTIFIER {_c_string(spec.identifier)}", f"#define MODEL_GUID {_c_string(guid)}", "",
+             f"#define MODEL_IDENTIFIER {_c_string(spec.identifier)}", f"#define MODEL_GUID {_c_string(guid)}",
+             "/* FMI 3.0 builds: the independent variable time, at the first free value reference */",
+             f"#define MODEL_TIME_VR {time_value_reference(spec)}u", "",
              "enum {"]
     for c_name, first, count in spec.c_names:
         v = by_vr[first]
