@@ -167,7 +167,8 @@ fmi3Status fmi3SetFloat64(FMI3_VRS, const fmi3Float64 values[], size_t nValues) 
     VALUE_CALL("fmi3SetFloat64", fmi2SetReal(core(instance), valueReferences, nValueReferences, values));
 }
 fmi3Status fmi3GetInt32(FMI3_VRS, fmi3Int32 values[], size_t nValues) {
-    VALUE_CALL("fmi3GetInt32", fmi2GetInteger(core(instance), valueReferences, nValueReferences, (fmi2Integer *)values));
+    VALUE_CALL("fmi3GetInt32",
+               fmi2GetInteger(core(instance), valueReferences, nValueReferences, (fmi2Integer *)values));
 }
 fmi3Status fmi3SetInt32(FMI3_VRS, const fmi3Int32 values[], size_t nValues) {
     VALUE_CALL("fmi3SetInt32", fmi2SetInteger(core(instance), valueReferences, nValueReferences,
@@ -305,16 +306,16 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
                                         instanceEnvironment, logMessage);
 }
 
+/* the body of a clock function: nothing to do without clocks */
+#define NO_CLOCKS(...) \
+    { (void)valueReferences, (void)nValueReferences, __VA_ARGS__; REFUSE("this FMU has no clocks"); }
+
 fmi3Status fmi3EnterEventMode(fmi3Instance instance) { REFUSE("there is no event mode (hasEventMode = false)"); }
-fmi3Status fmi3EnterStepMode(fmi3Instance instance) { REFUSE("there is no event mode to leave (hasEventMode = false)"); }
-fmi3Status fmi3GetClock(FMI3_VRS, fmi3Clock values[]) {
-    (void)valueReferences, (void)nValueReferences, (void)values;
-    REFUSE("this FMU has no clocks");
+fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
+    REFUSE("there is no event mode to leave (hasEventMode = false)");
 }
-fmi3Status fmi3SetClock(FMI3_VRS, const fmi3Clock values[]) {
-    (void)valueReferences, (void)nValueReferences, (void)values;
-    REFUSE("this FMU has no clocks");
-}
+fmi3Status fmi3GetClock(FMI3_VRS, fmi3Clock values[]) NO_CLOCKS((void)values)
+fmi3Status fmi3SetClock(FMI3_VRS, const fmi3Clock values[]) NO_CLOCKS((void)values)
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference,
                                                size_t *nDependencies) {
     (void)valueReference, (void)nDependencies;
@@ -348,39 +349,20 @@ fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) { REFUSE("there are
 fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) { REFUSE("there are no structural parameters"); }
 
 /* clocks and their intervals (Scheduled Execution and co-simulation with events) */
-fmi3Status fmi3GetIntervalDecimal(FMI3_VRS, fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[]) {
-    (void)valueReferences, (void)nValueReferences, (void)intervals, (void)qualifiers;
-    REFUSE("this FMU has no clocks");
-}
+fmi3Status fmi3GetIntervalDecimal(FMI3_VRS, fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[])
+    NO_CLOCKS((void)intervals, (void)qualifiers)
 fmi3Status fmi3GetIntervalFraction(FMI3_VRS, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
-                                   fmi3IntervalQualifier qualifiers[]) {
-    (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions, (void)qualifiers;
-    REFUSE("this FMU has no clocks");
-}
-fmi3Status fmi3GetShiftDecimal(FMI3_VRS, fmi3Float64 shifts[]) {
-    (void)valueReferences, (void)nValueReferences, (void)shifts;
-    REFUSE("this FMU has no clocks");
-}
-fmi3Status fmi3GetShiftFraction(FMI3_VRS, fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
-    (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;
-    REFUSE("this FMU has no clocks");
-}
-fmi3Status fmi3SetIntervalDecimal(FMI3_VRS, const fmi3Float64 intervals[]) {
-    (void)valueReferences, (void)nValueReferences, (void)intervals;
-    REFUSE("this FMU has no clocks");
-}
-fmi3Status fmi3SetIntervalFraction(FMI3_VRS, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
-    (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;
-    REFUSE("this FMU has no clocks");
-}
-fmi3Status fmi3SetShiftDecimal(FMI3_VRS, const fmi3Float64 shifts[]) {
-    (void)valueReferences, (void)nValueReferences, (void)shifts;
-    REFUSE("this FMU has no clocks");
-}
-fmi3Status fmi3SetShiftFraction(FMI3_VRS, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
-    (void)valueReferences, (void)nValueReferences, (void)counters, (void)resolutions;
-    REFUSE("this FMU has no clocks");
-}
+                                   fmi3IntervalQualifier qualifiers[])
+    NO_CLOCKS((void)counters, (void)resolutions, (void)qualifiers)
+fmi3Status fmi3GetShiftDecimal(FMI3_VRS, fmi3Float64 shifts[]) NO_CLOCKS((void)shifts)
+fmi3Status fmi3GetShiftFraction(FMI3_VRS, fmi3UInt64 counters[], fmi3UInt64 resolutions[])
+    NO_CLOCKS((void)counters, (void)resolutions)
+fmi3Status fmi3SetIntervalDecimal(FMI3_VRS, const fmi3Float64 intervals[]) NO_CLOCKS((void)intervals)
+fmi3Status fmi3SetIntervalFraction(FMI3_VRS, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
+    NO_CLOCKS((void)counters, (void)resolutions)
+fmi3Status fmi3SetShiftDecimal(FMI3_VRS, const fmi3Float64 shifts[]) NO_CLOCKS((void)shifts)
+fmi3Status fmi3SetShiftFraction(FMI3_VRS, const fmi3UInt64 counters[], const fmi3UInt64 resolutions[])
+    NO_CLOCKS((void)counters, (void)resolutions)
 fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
                                       fmi3Float64 activationTime) {
     (void)clockReference, (void)activationTime;
