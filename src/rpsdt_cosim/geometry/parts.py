@@ -64,6 +64,7 @@ from rpsdt_cosim.geometry.coupling import (
     _radial,
     latch_roller_centres,
 )
+from rpsdt_cosim.scenario.specimen_tables import AAR_LAB_SCALE as AAR_LAB_SCALE  # lab / full length (1/5)
 from rpsdt_cosim.spatial import Pose, Vector
 
 # Full-scale AAR dimensions (m); see the module docstring for sources and assumptions.
@@ -74,8 +75,6 @@ CANOPY_RIM_DIAMETER_M = 0.61
 CANOPY_DEPTH_M = 0.25
 CANOPY_WALL_M = 0.010
 CANOPY_PANELS = 48
-AAR_LAB_SCALE = 0.2
-"""Lab length per full-scale length in the paper's AAR tests (1/5)."""
 
 TENNIS_BALL_DIAMETER_M = 0.067
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 import random
 import socket
 import time
-from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -29,56 +28,16 @@ from rpsdt_cosim.errors import SafetyStop, TransferError
 from rpsdt_cosim.lab.auth import new_nonce
 from rpsdt_cosim.lab.framing import Channel, LinkClosed, Message
 from rpsdt_cosim.lab.parts import scenario_digest
-from rpsdt_cosim.lab.processes import LabAddresses, LabProcesses, is_loopback, read_session
+from rpsdt_cosim.lab.processes import LabAddresses, LabProcesses, read_session
 from rpsdt_cosim.lab.wire import daq_from_dict
 from rpsdt_cosim.scenario.model import Scenario
-from rpsdt_cosim.scenario.schema import Where, dataclass_from_table
+from rpsdt_cosim.scenario.transfer_tables import LabOptions as LabOptions  # [transfer.lab], read at load
 from rpsdt_cosim.transfer.protocol import DaqReading, TrialDemand
 
 #: Wall time the stepped robot emulator waits for an RSI reply before counting it late (s): the stepped
 #: clock is not wall time, so this is only the watchdog's reach, with a margin for a loaded machine
 #: (a scheduler delay of 100 ms must not become a late cycle and change the results).
 STEPPED_REPLY_TIMEOUT_S = 1.0
-
-
-@dataclass
-class LabOptions(LabAddresses):
-    """``[transfer.lab]``: the addresses (:class:`LabAddresses`' fields), clock, watchdog and link timeouts (s)."""
-
-    autostart: bool = True
-    robot_emulator: bool = True
-    clock: str = "stepped"
-    time_scale: float = 1.0
-    watchdog_late_cycles: int = 5
-    reply_timeout_s: float = 0.0  # 0: one cycle when paced, STEPPED_REPLY_TIMEOUT_S when stepped
-    silence_s: float = 0.0  # 0: 0.5 s when paced, five reply timeouts when stepped
-    reconnect_timeout_s: float = 3.0
-    step_timeout_s: float = 300.0
-    session: str = ".rpsdt-lab.json"  # autostart = false: the 'lab up' session file (secret, ports)
-    allow_remote: bool = False  # listen on a host that is not loopback
-    robot_rsi_addr: str = ""  # robot_emulator = false: "host:port" the controller's RSI datagrams come from
-    sensor_addr: str = ""  # robot_emulator = false: "host:port" the F/T sensor's datagrams come from
-
-    @staticmethod
-    def from_scenario(sc: Scenario) -> LabOptions:
-        """``[transfer.lab]`` checked like every scenario table: unknown keys and wrong types by name."""
-        where = Where(sc.path, ["transfer", "lab"])
-        opts = dataclass_from_table(LabOptions, dict(sc.raw.get("transfer", {}).get("lab", {})), where)
-        if opts.clock not in ("stepped", "paced"):
-            raise where.error(f"expected 'stepped' or 'paced', got {opts.clock!r}.", "clock")
-        if not (is_loopback(opts.host) or opts.allow_remote):
-            raise where.error(f"{opts.host!r} is not a loopback address: the lab's ports would be reachable from "
-                              "the network. Set allow_remote = true if that is meant (the links are "
-                              "authenticated with the session's secret either way).", "host")
-        for key in ("robot_rsi_addr", "sensor_addr"):
-            value = getattr(opts, key)
-            if value and not _split_addr(value):
-                raise where.error(f"expected 'host:port', got {value!r}.", key)
-        return opts
-
-    @property
-    def addresses(self) -> LabAddresses:
-        return LabAddresses(**{f.name: getattr(self, f.name) for f in fields(LabAddresses)})
 
 
 class LabTransfer:

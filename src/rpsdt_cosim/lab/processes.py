@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import ipaddress
 import json
 import os
 import select
@@ -31,30 +30,11 @@ from typing import Any
 
 from rpsdt_cosim.errors import TransferError
 from rpsdt_cosim.lab.auth import check_private, new_secret, secret_from_hex, write_private
+from rpsdt_cosim.scenario.transfer_tables import LabAddresses as LabAddresses
+from rpsdt_cosim.scenario.transfer_tables import is_loopback as is_loopback
 
 MODULE = "rpsdt_cosim.lab.processes"
 START_TIMEOUT_S = 30.0
-
-
-@dataclass
-class LabAddresses:
-    """Where the lab processes listen (all on ``host``; 0 = any free port)."""
-
-    host: str = "127.0.0.1"
-    supervisor_port: int = 0
-    rsi_port: int = 0
-    sensor_port: int = 0
-    robot_port: int = 0
-
-
-def is_loopback(host: str) -> bool:
-    """True for ``localhost`` and every loopback address (127.0.0.0/8, ::1)."""
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
 
 
 def _spawn(args: list[str], detach: bool, secret: bytes) -> tuple[subprocess.Popen[bytes], dict[str, Any]]:

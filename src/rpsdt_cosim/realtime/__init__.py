@@ -22,7 +22,7 @@ def realtime_lab(sc: Scenario, transfer: TransferSystem) -> RealtimeLab:
     if isinstance(transfer, EmulatedTransfer):
         return EmulatedRealtimeLab(transfer)
     if isinstance(transfer, IdealTransfer):
-        return IdealRealtimeLab(transfer, float(rt.get("cycle_s", 0.012)), int(rt.get("delay_cycles", 0)))
+        return IdealRealtimeLab(transfer, rt.cycle_s, rt.delay_cycles)
     raise ScenarioError(f"{sc.path}: transfer.method = \"realtime\" runs on transfer.kind = \"emulated\" or "
                         f"\"ideal\", not \"{sc.transfer.kind}\".")
 

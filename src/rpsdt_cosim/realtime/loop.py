@@ -110,11 +110,8 @@ class RealtimeLoop:
         self.poses, self.gap, self.state = poses, gap, state
         self.add_sample, self.add_record, self.recorder, self.progress = add_sample, add_record, recorder, progress
         rt = scenario.transfer.realtime
-        self.compensation = str(rt.get("compensation", "none"))
-        self.substeps = int(rt.get("substeps", 1))
-        horizon = float(rt.get("horizon_s", 0.0))
-        self.horizon_s = horizon if horizon > 0.0 else lab.nominal_delay_s
-        self.order = int(rt.get("order", 3))
+        self.compensation, self.substeps, self.order = rt.compensation, rt.substeps, rt.order
+        self.horizon_s = rt.horizon_s if rt.horizon_s > 0.0 else lab.nominal_delay_s
         cycle_ticks = seconds_to_ticks(lab.cycle_s)
         if cycle_ticks % self.substeps:
             raise ScenarioError(f"{scenario.path}: transfer.realtime.substeps = {self.substeps} does not divide "

@@ -11,6 +11,7 @@ import numpy as np
 
 from rpsdt_cosim.master.history import RunHistory
 from rpsdt_cosim.scenario.model import Scenario
+from rpsdt_cosim.scenario.specimen_tables import LinearSpringParams
 
 G = 9.81  # m/s^2, as the drop-test FMU uses
 
@@ -64,14 +65,18 @@ def labels_for(sc: Scenario | None) -> DropLabels:
     return DropLabels(f"RPsDT ({transfer})", f"RPsDT ({measured})", deformation)
 
 
+def spring_stiffness(sc: Scenario | None) -> float | None:
+    """The linear-spring specimen's k (N/m), or None for any other specimen."""
+    params = sc.transfer.specimen_params if sc is not None else None
+    return params.stiffness_n_per_m if isinstance(params, LinearSpringParams) else None
+
+
 def spring_contact(sc: Scenario | None, history: RunHistory, touch_s: float) -> SpringContact | None:
     """The closed form for a linear-spring specimen, from the plate's start values and its logged speed at
     touch; None for any other specimen (or without the plate's mass, damping or speed)."""
-    if sc is None or sc.transfer.specimen_kind != "linear_spring":
-        return None
-    k = sc.transfer.specimen_params.get("stiffness_n_per_m")
-    sub = sc.bodies[sc.body_b].substructure
-    if not sub or k is None:
+    k = spring_stiffness(sc)
+    sub = sc.bodies[sc.body_b].substructure if sc is not None else ""
+    if sc is None or not sub or k is None:
         return None
     start = sc.substructure(sub).start
     m, c = start.get("m"), start.get("c", 0.0)

@@ -10,7 +10,7 @@ import numpy as np
 
 from rpsdt_cosim.master.history import RunHistory
 from rpsdt_cosim.report._mpl import pyplot
-from rpsdt_cosim.report.droplabels import labels_for, spring_contact
+from rpsdt_cosim.report.droplabels import labels_for, spring_contact, spring_stiffness
 from rpsdt_cosim.report.phases import contact_phases
 from rpsdt_cosim.scenario.model import Scenario
 
@@ -99,8 +99,7 @@ def droptest_figures(history: RunHistory, z_series: np.ndarray, out_dir: Path,
     for k in range(1, min(4, len(phases)) + 1):
         sel = (idx == k) & (gap <= 0.0)
         ax.plot(-gap[sel] * 1e3, fz[sel], "-", lw=1.2, label=f"contact {k}")
-    k_spring = sc.transfer.specimen_params.get("stiffness_n_per_m") if sc is not None and \
-        sc.transfer.specimen_kind == "linear_spring" else None
+    k_spring = spring_stiffness(sc)
     if k_spring is not None and np.any(gap <= 0.0):
         d = np.linspace(0.0, float(-gap.min()), 50)
         ax.plot(d * 1e3, float(k_spring) * d, "k--", lw=1.0, label=f"closed form F = k d (k = {k_spring:g} N/m)")

@@ -24,7 +24,9 @@ from rpsdt_cosim.scenario.model import (
     seconds_to_ticks,
 )
 from rpsdt_cosim.scenario.schema import Where, close_match_hint, validate_table
-from rpsdt_cosim.scenario.spec import POSE_ROLES, RSI_CYCLE_S, RSI_DEAD_TIME_S, SCENARIO, WRENCH_ROLES
+from rpsdt_cosim.scenario.settings import read_settings
+from rpsdt_cosim.scenario.spec import POSE_ROLES, SCENARIO, WRENCH_ROLES
+from rpsdt_cosim.scenario.specimen_tables import SPECIMEN_PARAMS, ProbeDrogueParams, SpecimenParams
 from rpsdt_cosim.spatial import Pose
 
 try:
@@ -172,15 +174,16 @@ def _build(path: Path, data: dict[str, Any], where: Where) -> Scenario:
         standoff_m=tr["standoff_m"],
         robots=robots,
         specimen_kind=tr["specimen"]["kind"],
-        specimen_params=dict(tr["specimen"]["params"]),
+        specimen_params=_specimen_params(tr, tw),
         specimen_creep=tr["specimen"]["creep"],
-        sensor=dict(tr["sensor"]),
-        controller=dict(tr["controller"]),
-        sslc=dict(tr["sslc"]),
+        sensor=tr["sensor"],
+        controller=tr["controller"],
+        sslc=tr["sslc"],
         seed=tr["seed"],
         method=tr["method"],
-        realtime=dict(tr["realtime"]),
-        errors=dict(tr["errors"]),
+        realtime=tr["realtime"],
+        errors=tr["errors"],
+        lab=tr["lab"],
     )
     connections = []
     for target, source in data["connections"].items():
@@ -222,9 +225,16 @@ def _build(path: Path, data: dict[str, Any], where: Where) -> Scenario:
         transfer=transfer,
         figures=outputs["figures"],
         reference_experiment=outputs["reference_experiment"],
-        raw=data,
         reference_file=outputs["reference"],
     )
+
+
+def _specimen_params(tr: dict[str, Any], tw: Where) -> SpecimenParams:
+    """``[transfer.specimen.params]`` as the class of its kind (the probe-drogue's scale is the lab's)."""
+    kind = tr["specimen"]["kind"]
+    cls = SPECIMEN_PARAMS[kind]
+    fixed = {"scale": tr["geometric_scale"]} if cls is ProbeDrogueParams else None
+    return read_settings(cls, tr["specimen"]["params"], tw.child("specimen").child("params"), fixed)
 
 
 def _adaptive_h_c(steps: dict[str, Any]) -> AdaptiveHcSpec | None:
@@ -297,13 +307,6 @@ def _cross_check(sc: Scenario, where: Where) -> None:
                 raise cw.error(f"'{role}' is not a role in substructures.{sub}.{side}."
                                + close_match_hint(role, roles), key)
     tw = where.child("transfer")
-    cycle = sc.transfer.controller.get("cycle_s", RSI_CYCLE_S)
-    dead = sc.transfer.controller.get("dead_time_s", RSI_DEAD_TIME_S)
-    if abs(dead / cycle - round(dead / cycle)) > 1e-9:
-        key = "dead_time_s" if "dead_time_s" in sc.transfer.controller else "cycle_s"
-        raise tw.child("controller").error(
-            f"the dead time ({dead:g} s) must be a whole number of controller cycles ({cycle:g} s): "
-            f"{dead / cycle:.4g} cycles.", key)
     if sc.transfer.kind == "emulated" and not sc.transfer.robots:
         raise tw.error("an emulated transfer system needs at least one robot: add [transfer.robots.<name>].",
                        "robots")

@@ -6,6 +6,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from rpsdt_cosim.scenario.specimen_tables import SpecimenParams
+from rpsdt_cosim.scenario.transfer_tables import (
+    ControllerSettings,
+    ErrorBudget,
+    FtSensorParams,
+    LabOptions,
+    RealtimeSettings,
+    SslcLimits,
+)
 from rpsdt_cosim.spatial import Pose
 
 #: The base time resolution: every time in the master is an integer count of these.
@@ -92,6 +101,8 @@ class RobotSpec:
 
 @dataclass(frozen=True)
 class TransferSpec:
+    """``[transfer]``: every configuration table typed (scenario/transfer_tables.py, specimen_tables.py)."""
+
     kind: str
     geometric_scale: float
     force_scale: float
@@ -101,16 +112,17 @@ class TransferSpec:
     standoff_m: float
     robots: tuple[RobotSpec, ...]
     specimen_kind: str
-    specimen_params: dict[str, Any]
+    specimen_params: SpecimenParams
     specimen_creep: bool
-    sensor: dict[str, Any]
-    controller: dict[str, Any]
-    sslc: dict[str, Any]
+    sensor: FtSensorParams
+    controller: ControllerSettings
+    sslc: SslcLimits
     seed: int
     #: "pseudodynamic" (RPsDT) or "realtime" (rpsdt_cosim.realtime), and the latter's options.
     method: str = "pseudodynamic"
-    realtime: dict[str, Any] = field(default_factory=dict)
-    errors: dict[str, Any] = field(default_factory=dict)
+    realtime: RealtimeSettings = field(default_factory=RealtimeSettings)
+    errors: ErrorBudget = field(default_factory=ErrorBudget)
+    lab: LabOptions = field(default_factory=LabOptions)
 
 
 @dataclass(frozen=True)
@@ -136,7 +148,6 @@ class Scenario:
     transfer: TransferSpec
     figures: bool
     reference_experiment: bool
-    raw: dict[str, Any] = field(repr=False, default_factory=dict)
     overrides: tuple[str, ...] = ()
     reference_file: str = ""  # outputs.reference: a measured trajectory instead of the drop-rig model
 

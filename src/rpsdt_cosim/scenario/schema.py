@@ -6,19 +6,18 @@ the dotted key, the value and what is expected, and suggests the closest known k
 
 from __future__ import annotations
 
-import dataclasses
 import difflib
 import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
-from rpsdt_cosim.errors import RpsdtError, ScenarioError
+from rpsdt_cosim.errors import ScenarioError
+from rpsdt_cosim.scenario.settings import read_settings
 
 _REQUIRED = object()
-T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -48,7 +47,7 @@ class Field:
 class Table:
     """A TOML table with known keys."""
 
-    fields: Mapping[str, Field | Table | MapOf | FreeTable]
+    fields: Mapping[str, Field | Table | MapOf | FreeTable | Settings]
     required: bool = True
     doc: str = ""
 
@@ -66,16 +65,18 @@ class MapOf:
 
 @dataclass(frozen=True)
 class FreeTable:
-    """A table whose keys the user chooses (start values, role mappings); values are scalars.
-
-    With ``fields`` the keys are known (a typo is refused with the closest one) and each present value
-    is checked by its ``Field``, but absent keys get no default: the table stays as written, for a
-    configuration object that keeps its own defaults.
-    """
+    """A table whose keys the user chooses (start values, role mappings); values are scalars."""
 
     value_kind: str = "scalar"
     required: bool = False
-    fields: Mapping[str, Field] | None = None
+
+
+@dataclass(frozen=True)
+class Settings:
+    """A configuration table read into a frozen dataclass declared with :func:`.settings.setting`."""
+
+    cls: type
+    required: bool = False
 
 
 @dataclass
@@ -188,46 +189,15 @@ def validate_table(spec: Table, raw: Any, where: Where) -> dict[str, Any]:
                     if re.fullmatch(pattern, k) is None:
                         raise where.child(name).error(f"the name {k!r} is not allowed: {meaning}.", k)
             out[name] = {k: validate_table(sub.item, v, where.child(name).child(k)) for k, v in value.items()}
+        elif isinstance(sub, Settings):
+            value = raw.get(name, {})
+            if not isinstance(value, dict):
+                raise where.error(f"expected a table, got {_type_name(value)}.", name)
+            out[name] = read_settings(sub.cls, value, where.child(name))
         else:
             value = raw.get(name, {})
             if not isinstance(value, dict):
                 raise where.error(f"expected a table, got {_type_name(value)}.", name)
             item = Field(sub.value_kind)
-            declared = sub.fields
-            if declared is not None:
-                for k in value:
-                    if k not in declared:
-                        raise where.child(name).error("unknown key." + close_match_hint(k, list(declared)), k)
-            out[name] = {k: _check_scalar(declared[k] if declared is not None else item, v, where.child(name), k)
-                         for k, v in value.items()}
+            out[name] = {k: _check_scalar(item, v, where.child(name), k) for k, v in value.items()}
     return out
-
-
-def dataclass_from_table(cls: type[T], table: Mapping[str, Any], where: Where) -> T:
-    """Build a (frozen) dataclass from a free table, refusing unknown keys and wrong types by name.
-
-    Numbers are accepted for float fields, lists for tuple/array fields; the dataclass's own
-    ``__post_init__`` checks ranges, and its ``ValueError`` is reported with the file and table.
-    """
-    if not dataclasses.is_dataclass(cls):
-        raise TypeError(f"{cls} is not a dataclass")
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
-    for name in table:
-        if name not in fields:
-            raise where.error("unknown key." + close_match_hint(name, list(fields)), name)
-    kwargs: dict[str, Any] = {}
-    for name, value in table.items():
-        default = fields[name].default
-        if isinstance(default, (int, float)) and not isinstance(default, bool):
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise where.error(f"expected a number, got {_type_name(value)} ({value!r}).", name)
-            value = float(value) if isinstance(default, float) else value
-        elif isinstance(default, bool) and not isinstance(value, bool):
-            raise where.error(f"expected true or false, got {_type_name(value)} ({value!r}).", name)
-        elif isinstance(default, tuple) and isinstance(value, list):
-            value = tuple(value)
-        kwargs[name] = value
-    try:
-        return cls(**kwargs)
-    except (TypeError, ValueError, RpsdtError) as exc:
-        raise ScenarioError(f"{where.file}: table [{where.key()}]: {exc}") from exc

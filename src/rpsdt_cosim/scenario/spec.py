@@ -2,7 +2,16 @@
 
 from __future__ import annotations
 
-from rpsdt_cosim.scenario.schema import Field, FreeTable, MapOf, Table
+from rpsdt_cosim.scenario.schema import Field, FreeTable, MapOf, Settings, Table
+from rpsdt_cosim.scenario.specimen_tables import SPECIMEN_PARAMS
+from rpsdt_cosim.scenario.transfer_tables import (
+    ControllerSettings,
+    ErrorBudget,
+    FtSensorParams,
+    LabOptions,
+    RealtimeSettings,
+    SslcLimits,
+)
 
 POSE_ROLES = ("x", "y", "z", "qw", "qx", "qy", "qz", "roll", "pitch", "yaw")
 WRENCH_ROLES = ("fx", "fy", "fz", "mx", "my", "mz")
@@ -20,7 +29,7 @@ REFERENCE_PLATE_ROLES = ("mass", "damping", "z0")
 STIFFNESS_COORDS = ("x", "y", "z", "rx", "ry", "rz")
 COUPLING_SCHEMES = ("zoh", "predictor", "stiffness")
 SHAPES = ("sphere", "box", "cylinder", "tennis_ball", "plate", "probe", "drogue")
-SPECIMENS = ("tennis_ball", "linear_spring", "probe_drogue")
+SPECIMENS = tuple(SPECIMEN_PARAMS)
 ROBOT_MODELS = ("kuka_kr5_sixx_r650", "abb_irb120")
 
 SUBSTRUCTURE = Table(
@@ -62,72 +71,8 @@ ROBOT = Table(
     }
 )
 
-# The keys of the transfer system's configuration tables, checked whatever transfer.kind is; absent keys
-# keep the defaults of the configuration objects (transfer/controller/config.py ControllerConfig,
-# transfer/sslc.py SslcLimits, transfer/sensor.py FtSensorParams), which check the values again.
-CONTROLLER = {
-    "cycle_s": Field("float", positive=True, doc="RSI cycle, s (paper: 12 ms)"),
-    "dead_time_s": Field("float", min=0.0, doc="command to execution delay, s: a whole number of cycles"),
-    "tracking_time_constant_s": Field("float", min=0.0),
-    "velocity_gain_error": Field("floats"),
-    "command_quantum_rad_s": Field("float", min=0.0),
-    "settle_gain_k": Field("float", min=0.0),
-    "compensation_time_constant_s": Field("float", positive=True),
-    "stop_time_constant_s": Field("float", positive=True),
-    "plan_start_tolerance_rad": Field("float", positive=True),
-    "encoder_resolution_rad": Field("float", min=0.0, doc="set by the error budget's encoder source"),
-    "v_max_rad_s": Field("floats"),  # refused with its reason by the transfer factory: the robots give it
-}
-#: The RSI cycle and dead time the controller takes unless the scenario sets them (the paper's values).
-RSI_CYCLE_S, RSI_DEAD_TIME_S = 0.012, 0.120
-SSLC = {
-    "max_force_n": Field("float", positive=True),
-    "max_torque_nm": Field("float", positive=True),
-    "workspace_min_lab_m": Field("floats", length=3),
-    "workspace_max_lab_m": Field("floats", length=3),
-    "max_force_axis_n": Field("floats", length=3, positive=True),
-    "max_torque_axis_nm": Field("floats", length=3, positive=True),
-    "joint_torque_warn_fraction": Field("float", positive=True, max=1.0,
-                                        doc="warn above this fraction of a joint's torque rating"),
-    "joint_torque_stop_fraction": Field("float", positive=True, max=1.0,
-                                        doc="safe stop above this fraction of a joint's torque rating"),
-}
-SENSOR = {
-    "sample_rate_hz": Field("float", positive=True),
-    "force_range_n": Field("float", positive=True),
-    "torque_range_nm": Field("float", positive=True),
-    "force_resolution_n": Field("float", min=0.0),
-    "torque_resolution_nm": Field("float", min=0.0),
-    "force_noise_std_n": Field("float", min=0.0),
-    "torque_noise_std_nm": Field("float", min=0.0),
-    "bias_force_n": Field("floats", length=3),
-    "bias_torque_nm": Field("floats", length=3),
-    "pose_flange_sensor": Field("floats", length=7),
-    "window_samples": Field("int", min=1),
-}
-
-# The error budget of the emulated lab (transfer/imperfections/budget.py ErrorBudget; docs/lab_errors.md).
-ERRORS = Table(
-    {
-        "enabled": Field("bool", default=True, doc="false: the ideal robot (every source off)"),
-        "seed": Field("int", default=15, min=0),
-        **{name: Field("bool", default=True) for name in (
-            "compliance", "backlash", "encoder", "calibration", "frames", "ft_crosstalk", "ft_drift", "payload")},
-        "stiffness_scale": Field("float", default=1.0, positive=True),
-        "backlash_scale": Field("float", default=1.0, min=0.0),
-        "calibration_pos_m": Field("float", default=50e-6, min=0.0),
-        "calibration_rot_rad": Field("float", default=0.1e-3, min=0.0),
-        "frame_pos_m": Field("float", default=0.2e-3, min=0.0),
-        "frame_rot_rad": Field("float", default=0.1e-3, min=0.0),
-        "ft_crosstalk_std": Field("float", default=0.005, min=0.0),
-        "ft_drift_force_n_per_h": Field("float", default=0.5, min=0.0),
-        "ft_drift_torque_nm_per_h": Field("float", default=0.005, min=0.0),
-        "payload_mass_error": Field("float", default=0.03, min=0.0),
-        "payload_cg_error_m": Field("float", default=0.002, min=0.0),
-    },
-    required=False,
-)
-
+# The transfer system's configuration tables: frozen dataclasses whose fields declare each key's type, unit,
+# bounds and default (scenario/transfer_tables.py, scenario/specimen_tables.py; docs/configuration.md).
 TRANSFER = Table(
     {
         "kind": Field("str", choices=("ideal", "emulated", "lab")),
@@ -148,29 +93,16 @@ TRANSFER = Table(
         "specimen": Table(
             {
                 "kind": Field("str", choices=SPECIMENS),
-                "params": FreeTable(),
+                "params": FreeTable(),  # read into SPECIMEN_PARAMS[kind] by load.py, once the kind is known
                 "creep": Field("bool", default=True),
             }
         ),
-        "sensor": FreeTable(fields=SENSOR),
-        "controller": FreeTable(fields=CONTROLLER),
-        "sslc": FreeTable(fields=SSLC),
-        "realtime": Table(
-            {
-                "compensation": Field("str", default="none", choices=("none", "polynomial"),
-                                      doc="delay compensation of the demand (polynomial: Horiuchi extrapolation)"),
-                "order": Field("int", default=3, min=0, max=5, doc="order of the extrapolating polynomial"),
-                "horizon_s": Field("float", default=0.0, min=0.0,
-                                   doc="how far ahead to predict, s (0: the lab's nominal delay)"),
-                "substeps": Field("int", default=1, min=1, doc="FMU communication steps per cycle"),
-                "cycle_s": Field("float", default=0.012, positive=True,
-                                 doc="cycle of the ideal transfer (the emulated one runs its controller's)"),
-                "delay_cycles": Field("int", default=0, min=0, doc="ideal transfer: transport delay in cycles"),
-            },
-            required=False,
-        ),
-        "errors": ERRORS,
-        "lab": FreeTable(),  # lab mode: addresses, ports, clock (lab/client.py LabOptions)
+        "sensor": Settings(FtSensorParams),
+        "controller": Settings(ControllerSettings),
+        "sslc": Settings(SslcLimits),
+        "realtime": Settings(RealtimeSettings),
+        "errors": Settings(ErrorBudget),
+        "lab": Settings(LabOptions),
         "seed": Field("int", default=1, min=0),
     }
 )

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from rpsdt_cosim.errors import SafetyStop, TransferError
+from rpsdt_cosim.scenario.transfer_tables import ControllerSettings
 from rpsdt_cosim.spatial import Pose, PoseBatch, Wrench
 from rpsdt_cosim.transfer.controller import ControllerConfig, MotionResult, RsiControllerEmulator
 from rpsdt_cosim.transfer.emulated_monitors import _BatchMonitor, _MotionMonitor
@@ -366,13 +367,9 @@ class EmulatedTransfer:
         return out
 
 
-def stacked_controller_config(robots: list[RobotStation], overrides: dict[str, Any]) -> ControllerConfig:
-    """One controller config over all robots' joints: speeds from the models, errors tiled per robot."""
-    base = ControllerConfig()
-    v_max = tuple(float(v) for r in robots for v in r.model.v_max)
-    gain_error = tuple(base.velocity_gain_error[i % len(base.velocity_gain_error)] for i in range(len(v_max)))
-    cfg = replace(base, v_max_rad_s=v_max, velocity_gain_error=gain_error)
-    return replace(cfg, **overrides) if overrides else cfg
+def stacked_controller_config(robots: list[RobotStation], settings: ControllerSettings) -> ControllerConfig:
+    """One controller config over all robots' joints: speeds from the models, the rest from the scenario."""
+    return ControllerConfig.from_settings(settings, tuple(float(v) for r in robots for v in r.model.v_max))
 
 
 __all__ = ["EmulatedTransfer", "EmulationTiming", "RobotStation", "SslcState", "stacked_controller_config"]

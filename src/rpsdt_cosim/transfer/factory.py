@@ -2,24 +2,23 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
-from rpsdt_cosim.errors import ScenarioError, TransferError
+from rpsdt_cosim.errors import ScenarioError
 from rpsdt_cosim.geometry.phase import BodyGeometry
 from rpsdt_cosim.scenario.model import BodySpec, Scenario
-from rpsdt_cosim.scenario.schema import Where, dataclass_from_table
+from rpsdt_cosim.scenario.schema import Where
+from rpsdt_cosim.scenario.specimen_tables import LinearSpringParams, ProbeDrogueParams
 from rpsdt_cosim.spatial import Pose
 from rpsdt_cosim.transfer.emulated import EmulatedTransfer, EmulationTiming, RobotStation, stacked_controller_config
 from rpsdt_cosim.transfer.ideal import IdealTransfer
 from rpsdt_cosim.transfer.imperfections import IDEAL, ErrorBudget, Payload
 from rpsdt_cosim.transfer.protocol import TransferSystem
 from rpsdt_cosim.transfer.robot import RobotModel
-from rpsdt_cosim.transfer.sensor import FtSensor, FtSensorParams
+from rpsdt_cosim.transfer.sensor import FtSensor
 from rpsdt_cosim.transfer.setup import LabSetup
 from rpsdt_cosim.transfer.specimen.lab_specimen import LabSpecimen, LinearSpringLaw, NormalContactSpecimen
-from rpsdt_cosim.transfer.sslc import Sslc, SslcLimits
+from rpsdt_cosim.transfer.sslc import Sslc
 
 
 def lab_geometry(body: BodySpec, scale: float) -> BodyGeometry:
@@ -35,21 +34,21 @@ def build_lab_setup(sc: Scenario) -> LabSetup:
 
 
 def build_specimen(sc: Scenario) -> LabSpecimen:
+    """The lab specimen of ``[transfer.specimen]``; its ``params`` were read into their dataclass at load."""
     tr = sc.transfer
-    where = Where(sc.path, ["transfer", "specimen", "params"])
-    if tr.specimen_kind == "probe_drogue":
-        from rpsdt_cosim.transfer.specimen.laws import probe_drogue_specimen
+    params = tr.specimen_params
+    if isinstance(params, ProbeDrogueParams):
+        from rpsdt_cosim.transfer.specimen.laws import ProbeDrogueSpecimen
+        from rpsdt_cosim.transfer.specimen.probe_drogue import ProbeDrogueContact
 
-        return probe_drogue_specimen(tr.specimen_params, tr.geometric_scale, where)
+        return ProbeDrogueSpecimen(ProbeDrogueContact(params))
     a = lab_geometry(sc.bodies[sc.body_a], tr.geometric_scale)
     b = lab_geometry(sc.bodies[sc.body_b], tr.geometric_scale)
-    if tr.specimen_kind == "linear_spring":
-        return NormalContactSpecimen(a, b, dataclass_from_table(LinearSpringLaw, tr.specimen_params, where))
-    if tr.specimen_kind == "tennis_ball":
-        from rpsdt_cosim.transfer.specimen.laws import tennis_ball_law
+    if isinstance(params, LinearSpringParams):
+        return NormalContactSpecimen(a, b, LinearSpringLaw(params.stiffness_n_per_m))
+    from rpsdt_cosim.transfer.specimen.laws import TennisBallNormalLaw
 
-        return NormalContactSpecimen(a, b, tennis_ball_law(tr.specimen_params, tr.specimen_creep, where))
-    raise ScenarioError(f"{sc.path}: transfer.specimen.kind '{tr.specimen_kind}' is not known")
+    return NormalContactSpecimen(a, b, TennisBallNormalLaw(params if tr.specimen_creep else params.without_creep()))
 
 
 def build_transfer(sc: Scenario) -> TransferSystem:
@@ -88,28 +87,6 @@ def _robot_stations(sc: Scenario) -> tuple[list[RobotStation], np.ndarray]:
     return stations, np.concatenate(q_start)
 
 
-def _sslc_limits(sc: Scenario) -> SslcLimits:
-    table = dict(SSLC_DEFAULTS)
-    table.update(sc.transfer.sslc)
-    for key in ("workspace_min_lab_m", "workspace_max_lab_m", "max_force_axis_n", "max_torque_axis_nm"):
-        if isinstance(table.get(key), list):
-            table[key] = tuple(table[key])
-    where = Where(sc.path, ["transfer", "sslc"])
-    try:
-        return dataclass_from_table(SslcLimits, table, where)
-    except TransferError as exc:
-        raise where.error(str(exc)) from exc
-
-
-#: SSLC limits unless the scenario says otherwise: the F/T sensor's range, a 2 m box around the bases.
-SSLC_DEFAULTS: dict[str, Any] = {
-    "max_force_n": 1500.0,
-    "max_torque_nm": 25.0,
-    "workspace_min_lab_m": (-1.0, -1.0, -0.5),
-    "workspace_max_lab_m": (1.0, 1.0, 1.5),
-}
-
-
 def build_emulated_transfer(sc: Scenario, setup: LabSetup, specimen: LabSpecimen) -> EmulatedTransfer:
     tr = sc.transfer
     stations, q_start = _robot_stations(sc)
@@ -118,41 +95,25 @@ def build_emulated_transfer(sc: Scenario, setup: LabSetup, specimen: LabSpecimen
     if not needed <= carried:
         raise ScenarioError(f"{sc.path}: transfer.split = '{tr.split}' needs a robot carrying body "
                             f"{', '.join(sorted(needed - carried)).upper()}; set 'carries' in [transfer.robots.*].")
-    ctrl_where = Where(sc.path, ["transfer", "controller"])
-    overrides = dict(tr.controller)
-    for key in overrides:
-        if key in ("v_max_rad_s",):
-            raise ctrl_where.error("comes from the robot models; it cannot be set here.", key)
-    try:
-        controller = stacked_controller_config(stations, {k: tuple(v) if isinstance(v, list) else v
-                                                          for k, v in overrides.items()})
-    except TypeError as exc:
-        raise ctrl_where.error(f"unknown key or wrong value: {exc}.") from exc
-    except TransferError as exc:
-        raise ctrl_where.error(str(exc)) from exc
-    sensor_where = Where(sc.path, ["transfer", "sensor"])
-    try:
-        sensor_params = dataclass_from_table(FtSensorParams, tr.sensor, sensor_where)
-    except TransferError as exc:
-        raise sensor_where.error(str(exc)) from exc
+    controller = stacked_controller_config(stations, tr.controller)
     timing = EmulationTiming(sc.steps.t_exc_s, sc.steps.t_s_s, tr.orientation_profile, tr.standoff_m)
     budget = error_budget(sc)
-    transfer = EmulatedTransfer(setup, specimen, stations, controller, FtSensor(sensor_params, tr.seed),
-                                Sslc(_sslc_limits(sc)), timing, q_start, budget, _payloads(sc))
-    if budget.on("encoder") and "encoder_resolution_rad" not in overrides:
+    transfer = EmulatedTransfer(setup, specimen, stations, controller, FtSensor(tr.sensor, tr.seed),
+                                Sslc(tr.sslc), timing, q_start, budget, _payloads(sc))
+    if budget.on("encoder") and tr.controller.encoder_resolution_rad is None:
         transfer.set_encoder_resolution(transfer.imperfections.encoder_resolution_rad)
     return transfer
 
 
 def error_budget(sc: Scenario) -> ErrorBudget:
-    """``[transfer.errors]`` (keys checked by the scenario schema) as an :class:`ErrorBudget`.
+    """``[transfer.errors]`` (read at load) as the budget the transfer system models.
 
     Lab mode's robot-server emulation and the real-time loop (rpsdt_cosim.realtime, which runs its own
     cycles on the lab's parts) do not model the error budget yet: they get the ideal robot.
     """
     if sc.transfer.kind == "lab" or sc.transfer.method == "realtime":
         return IDEAL
-    return dataclass_from_table(ErrorBudget, sc.transfer.errors, Where(sc.path, ["transfer", "errors"]))
+    return sc.transfer.errors
 
 
 def _payloads(sc: Scenario) -> dict[str, Payload]:

@@ -23,12 +23,13 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
 from rpsdt_cosim.errors import TransferError
+from rpsdt_cosim.scenario.transfer_tables import FtSensorParams as FtSensorParams  # [transfer.sensor], re-exported
 from rpsdt_cosim.spatial import Pose, Vector, Wrench
 
 _COUNTS = 2**16
@@ -36,58 +37,6 @@ _COUNTS = 2**16
 
 def _six(force: Sequence[float], torque: Sequence[float]) -> Vector:
     return np.array([*force, *torque], dtype=float)
-
-
-@dataclass(frozen=True)
-class FtSensorParams:
-    """Parameters of :class:`FtSensor` (SI units, sensor frame).
-
-    Attributes
-    ----------
-    sample_rate_hz
-        Samples per second of the stream.
-    force_range_n, torque_range_nm
-        Full scale (+-) per channel.
-    force_resolution_n, torque_resolution_nm
-        One count of the converter.
-    force_noise_std_n, torque_noise_std_nm
-        Standard deviation of the white noise per channel.
-    bias_force_n, bias_torque_nm
-        Constant offsets per channel before taring.
-    pose_flange_sensor
-        Pose of the sensor frame in the robot's flange frame (T_flange_sensor): the sensor sits on the
-        flange, its z along the flange's, its measuring origin 30 mm out (the iCub sensor's height).
-    window_samples
-        Samples averaged by :meth:`FtSensor.measure_static` and :meth:`FtSensor.tare`.
-    """
-
-    sample_rate_hz: float = 1000.0
-    force_range_n: float = 1500.0
-    torque_range_nm: float = 25.0
-    force_resolution_n: float = 2.0 * 1500.0 / _COUNTS
-    torque_resolution_nm: float = 2.0 * 25.0 / _COUNTS
-    force_noise_std_n: float = 0.2
-    torque_noise_std_nm: float = 0.005
-    bias_force_n: tuple[float, float, float] = (1.8, -0.9, 3.2)
-    bias_torque_nm: tuple[float, float, float] = (0.021, 0.013, -0.008)
-    pose_flange_sensor: Pose = field(default_factory=lambda: Pose(np.array([0.0, 0.0, 0.030])))
-    window_samples: int = 100
-
-    def __post_init__(self) -> None:
-        values = {"sample_rate_hz": self.sample_rate_hz, "force_range_n": self.force_range_n,
-                  "torque_range_nm": self.torque_range_nm, "force_resolution_n": self.force_resolution_n,
-                  "torque_resolution_nm": self.torque_resolution_nm}
-        for name, value in values.items():
-            if not value > 0.0:
-                raise TransferError(f"sensor parameter {name} must be > 0, got {value}")
-        if self.force_noise_std_n < 0.0 or self.torque_noise_std_nm < 0.0:
-            raise TransferError("sensor noise standard deviations must be >= 0")
-        if self.window_samples < 1:
-            raise TransferError(f"sensor window_samples must be >= 1, got {self.window_samples}")
-
-    @property
-    def sample_period_s(self) -> float:
-        return 1.0 / self.sample_rate_hz
 
 
 @dataclass(frozen=True)

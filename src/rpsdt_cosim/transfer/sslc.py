@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 from rpsdt_cosim.errors import SafetyStop, TransferError
+from rpsdt_cosim.scenario.transfer_tables import SslcLimits as SslcLimits  # [transfer.sslc], re-exported
 from rpsdt_cosim.spatial import Pose, Wrench
 
 Vec3 = tuple[float, float, float]
@@ -66,54 +67,6 @@ LEGAL_TRANSITIONS: Mapping[SslcState, frozenset[SslcState]] = {
 """Legal transitions, from -> {to}.  SAFE_STOP -> IDLE is taken only by :meth:`Sslc.reset`."""
 
 _STOPPED = frozenset({_S.SAFE_STOP, _S.FAULT})
-
-
-@dataclass(frozen=True)
-class SslcLimits:
-    """Safety limits: wrench in the sensor frame, TCP workspace box in the lab frame.
-
-    Parameters
-    ----------
-    max_force_n : float
-        Largest force magnitude (N).
-    max_torque_nm : float
-        Largest torque magnitude (N m).
-    workspace_min_lab_m, workspace_max_lab_m : tuple of 3 float
-        Corners of the box the TCP must stay in (lab frame, m).
-    max_force_axis_n, max_torque_axis_nm : tuple of 3 float, optional
-        Largest absolute force (N) and torque (N m) per sensor axis x, y, z.
-    joint_torque_warn_fraction, joint_torque_stop_fraction : float
-        Joint-load supervision: warn above, stop above these fractions of each joint's torque rating
-        (the ratings are the robot models', :mod:`rpsdt_cosim.transfer.imperfections.robots`).
-    """
-
-    max_force_n: float
-    max_torque_nm: float
-    workspace_min_lab_m: Vec3
-    workspace_max_lab_m: Vec3
-    max_force_axis_n: Vec3 | None = None
-    max_torque_axis_nm: Vec3 | None = None
-    joint_torque_warn_fraction: float = 0.8
-    joint_torque_stop_fraction: float = 0.9
-
-    def __post_init__(self) -> None:
-        if not 0.0 < self.joint_torque_warn_fraction <= self.joint_torque_stop_fraction <= 1.0:
-            raise TransferError(
-                f"SSLC joint_torque_warn_fraction {self.joint_torque_warn_fraction} and joint_torque_stop_fraction "
-                f"{self.joint_torque_stop_fraction} must satisfy 0 < warn <= stop <= 1"
-            )
-        if not (self.max_force_n > 0.0 and self.max_torque_nm > 0.0):
-            raise TransferError(
-                f"SSLC limits max_force_n and max_torque_nm must be positive, got {self.max_force_n} N "
-                f"and {self.max_torque_nm} N m"
-            )
-        for name in ("max_force_axis_n", "max_torque_axis_nm"):
-            axes = getattr(self, name)
-            if axes is not None and (len(axes) != 3 or min(axes) <= 0.0):
-                raise TransferError(f"SSLC limit {name} needs 3 positive values, got {axes}")
-        lo, hi = self.workspace_min_lab_m, self.workspace_max_lab_m
-        if len(lo) != 3 or len(hi) != 3 or any(a >= b for a, b in zip(lo, hi, strict=True)):
-            raise TransferError(f"SSLC workspace box needs 3 values with min < max, got {lo} .. {hi}")
 
 
 @dataclass(frozen=True, slots=True)

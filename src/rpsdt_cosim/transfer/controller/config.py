@@ -9,13 +9,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from rpsdt_cosim.errors import TransferError
+from rpsdt_cosim.scenario.settings import check_bounds
+from rpsdt_cosim.scenario.transfer_tables import CONTROLLER_DEFAULTS as _D
+from rpsdt_cosim.scenario.transfer_tables import ControllerSettings, dead_time_problem
 
 Vector = NDArray[np.float64]
 Joints = tuple[float, ...]
@@ -25,6 +28,8 @@ OnCycles = Callable[[int, Vector], "int | None"]
 """``on_cycles(first_cycle, q_meas_rad) -> stop_index``, called once for a whole motion (see ``execute_batch``)."""
 
 _KR5_V_MAX_DEG_S = (375.0, 300.0, 375.0, 410.0, 410.0, 660.0)  # KUKA KR 5 sixx R650 (ARTE toolbox parameters)
+#: Relative velocity error per joint of the emulated KR 5 (+0.3 %, ...); repeated per robot for more joints.
+KR5_VELOCITY_GAIN_ERROR = (0.003, -0.002, 0.0025, -0.003, 0.002, -0.0015)
 
 
 class JointPlanLike(Protocol):
@@ -48,48 +53,27 @@ class JointPlanLike(Protocol):
 class ControllerConfig:
     """Timing, limits and execution errors of the RSI controller and the PC's compensation loop.
 
-    Parameters
-    ----------
-    cycle_s : float
-        RSI cycle (s); the paper uses 12 ms.
-    dead_time_s : float
-        Delay from issuing a command to its execution (s); a whole number of cycles (paper: 120 ms).
-    v_max_rad_s : tuple of float
-        Joint speed limits (rad/s), one per joint; defines the number of joints.
-    tracking_time_constant_s : float
-        Time constant of the inner velocity loop's first-order lag (s); 0 means ideal tracking.
-    velocity_gain_error : tuple of float
-        Relative error of the executed velocity per joint (0.003 = +0.3 %).
-    command_quantum_rad_s : float
-        Resolution of the transmitted velocity command (rad/s); 0 disables quantisation.
-    settle_gain_k : float
-        The paper's K during the settling time (1); 0 turns the compensation off.
-    compensation_time_constant_s : float
-        ``tau_c`` of the compensation loop (s): the command is ``K * error / tau_c``.
-    stop_time_constant_s : float
-        Time constant of the velocity decay after a safe stop (s).
-    encoder_resolution_rad : float
-        One encoder count at the joint (rad): the compensation loop sees the joints rounded to it; 0 is
-        an ideal encoder (the error budget's ``encoder`` source sets it).
-    plan_start_tolerance_rad : float
-        Largest allowed gap between a plan's first reference and where the joints come to rest (rad).
+    The scenario's keys, with their units, bounds, meaning and defaults, are declared once in
+    :class:`rpsdt_cosim.scenario.transfer_tables.ControllerSettings` (``[transfer.controller]``).  This
+    runtime form adds ``v_max_rad_s``, the joint speed limits (rad/s) of the robots, which define the
+    number of joints, and has ``velocity_gain_error`` (one per joint) and ``encoder_resolution_rad``
+    (0: an ideal encoder) resolved; :meth:`from_settings` builds it from a scenario's table.
     """
 
-    cycle_s: float = 0.012
-    dead_time_s: float = 0.120
+    cycle_s: float = _D.cycle_s
+    dead_time_s: float = _D.dead_time_s
     v_max_rad_s: tuple[float, ...] = tuple(math.radians(v) for v in _KR5_V_MAX_DEG_S)
-    tracking_time_constant_s: float = 0.024
-    velocity_gain_error: tuple[float, ...] = (0.003, -0.002, 0.0025, -0.003, 0.002, -0.0015)
-    command_quantum_rad_s: float = 1e-5
-    settle_gain_k: float = 1.0
-    compensation_time_constant_s: float = 0.40
-    stop_time_constant_s: float = 0.05
-    plan_start_tolerance_rad: float = 1e-3
+    tracking_time_constant_s: float = _D.tracking_time_constant_s
+    velocity_gain_error: tuple[float, ...] = KR5_VELOCITY_GAIN_ERROR
+    command_quantum_rad_s: float = _D.command_quantum_rad_s
+    settle_gain_k: float = _D.settle_gain_k
+    compensation_time_constant_s: float = _D.compensation_time_constant_s
+    stop_time_constant_s: float = _D.stop_time_constant_s
+    plan_start_tolerance_rad: float = _D.plan_start_tolerance_rad
     encoder_resolution_rad: float = 0.0
 
     def __post_init__(self) -> None:
-        ratio = self.dead_time_s / self.cycle_s if self.cycle_s > 0.0 else math.nan
-        if not (self.dead_time_s >= 0.0 and abs(ratio - round(ratio)) < 1e-9):
+        if dead_time_problem(self.cycle_s, self.dead_time_s):
             raise TransferError(
                 f"controller dead_time_s = {self.dead_time_s} s is not a whole number of cycles of "
                 f"{self.cycle_s} s: choose a positive cycle and a multiple of it"
@@ -100,12 +84,24 @@ class ControllerConfig:
                 f"controller expected positive v_max_rad_s and one velocity_gain_error per joint, got "
                 f"{self.v_max_rad_s} and {self.velocity_gain_error}"
             )
-        for name in ("tracking_time_constant_s", "command_quantum_rad_s", "settle_gain_k", "encoder_resolution_rad"):
-            if not getattr(self, name) >= 0.0:
-                raise TransferError(f"controller {name} must not be negative, got {getattr(self, name)}")
-        for name in ("compensation_time_constant_s", "stop_time_constant_s", "plan_start_tolerance_rad"):
-            if not getattr(self, name) > 0.0:
-                raise TransferError(f"controller {name} must be positive, got {getattr(self, name)}")
+        check_bounds(self, "controller", ControllerSettings)  # the scenario keys' bounds, declared once
+
+    @staticmethod
+    def from_settings(settings: ControllerSettings, v_max_rad_s: tuple[float, ...],
+                      encoder_resolution_rad: float = 0.0) -> ControllerConfig:
+        """The runtime configuration of ``[transfer.controller]`` for joints with these speed limits.
+
+        Without ``velocity_gain_error`` in the table, the KR 5's six values repeat over all joints; without
+        ``encoder_resolution_rad``, ``encoder_resolution_rad`` (the error budget's, or 0) is taken.
+        """
+        gain = settings.velocity_gain_error
+        if gain is None:
+            gain = tuple(KR5_VELOCITY_GAIN_ERROR[i % len(KR5_VELOCITY_GAIN_ERROR)] for i in range(len(v_max_rad_s)))
+        enc = settings.encoder_resolution_rad
+        values = {f.name: getattr(settings, f.name) for f in fields(ControllerSettings)}
+        values.update(v_max_rad_s=v_max_rad_s, velocity_gain_error=gain,
+                      encoder_resolution_rad=encoder_resolution_rad if enc is None else enc)
+        return ControllerConfig(**values)
 
     @property
     def n_joints(self) -> int:

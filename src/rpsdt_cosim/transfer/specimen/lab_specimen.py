@@ -16,6 +16,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from rpsdt_cosim.geometry.phase import BodyGeometry, proximity, proximity_path
+from rpsdt_cosim.scenario.settings import check_bounds
+from rpsdt_cosim.scenario.specimen_tables import LinearSpringParams
 from rpsdt_cosim.spatial import Pose, PoseBatch, Wrench, cross3, cross_rows
 
 
@@ -84,11 +86,10 @@ class NormalLaw(Protocol):
 class LinearSpringLaw:
     """F = k * delta: rate-independent, no memory. The verification specimen with a closed-form answer."""
 
-    stiffness_n_per_m: float = 12_000.0
+    stiffness_n_per_m: float = LinearSpringParams().stiffness_n_per_m  # declared with its bounds there
 
     def __post_init__(self) -> None:
-        if self.stiffness_n_per_m <= 0:
-            raise ValueError(f"stiffness_n_per_m must be > 0, got {self.stiffness_n_per_m}")
+        check_bounds(self, "linear spring", LinearSpringParams)
 
     def force(self, delta_m: float, lab_dt_s: float = 0.0) -> float:
         return self.stiffness_n_per_m * max(0.0, delta_m)

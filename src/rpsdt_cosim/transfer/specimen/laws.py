@@ -1,4 +1,7 @@
-"""Scenario-facing adapters from the specimen laws of ``transfer.specimen`` to the ``NormalLaw`` seam."""
+"""Adapters from the specimen laws of ``transfer.specimen`` to the seams ``NormalLaw`` and ``LabSpecimen``.
+
+The laws' parameters are read from the scenario at load (:mod:`rpsdt_cosim.scenario.specimen_tables`).
+"""
 
 from __future__ import annotations
 
@@ -6,11 +9,9 @@ import dataclasses
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from rpsdt_cosim.errors import TransferError
-from rpsdt_cosim.scenario.schema import Where, dataclass_from_table
 from rpsdt_cosim.spatial import Pose, PoseBatch
 from rpsdt_cosim.transfer.specimen.lab_specimen import ContactPath, ContactSample
-from rpsdt_cosim.transfer.specimen.probe_drogue import ProbeDrogueContact, ProbeDrogueParams
+from rpsdt_cosim.transfer.specimen.probe_drogue import ProbeDrogueContact
 from rpsdt_cosim.transfer.specimen.tennis_ball import Branch, TennisBallLaw, TennisBallParams, TennisBallState
 
 
@@ -42,17 +43,6 @@ class TennisBallNormalLaw:
         self.law.restore(TennisBallState(**values))
 
 
-def tennis_ball_law(params: Mapping[str, Any], creep: bool, where: Where) -> TennisBallNormalLaw:
-    """Build the ball from ``[transfer.specimen.params]``; ``creep = false`` removes the creep chain."""
-    if "creep" in params:
-        raise where.error("the creep chain is set with transfer.specimen.creep = true/false.", "creep")
-    try:
-        ball = dataclass_from_table(TennisBallParams, params, where)
-    except TransferError as exc:
-        raise where.error(str(exc)) from exc
-    return TennisBallNormalLaw(ball if creep else ball.without_creep())
-
-
 class ProbeDrogueSpecimen:
     """The scaled probe (specimen A, on the KUKA) against the scaled drogue (specimen B, on the ABB)."""
 
@@ -78,14 +68,3 @@ class ProbeDrogueSpecimen:
 
     def restore(self, state: dict[str, Any]) -> None:
         self.contact.restore(dict(state))
-
-
-def probe_drogue_specimen(params: Mapping[str, Any], geometric_scale: float, where: Where) -> ProbeDrogueSpecimen:
-    """Build the probe-drogue contact from ``[transfer.specimen.params]`` at the lab's scale."""
-    if "scale" in params:
-        raise where.error("the specimens' scale is transfer.geometric_scale.", "scale")
-    try:
-        pd = dataclass_from_table(ProbeDrogueParams, {**params, "scale": geometric_scale}, where)
-    except TransferError as exc:
-        raise where.error(str(exc)) from exc
-    return ProbeDrogueSpecimen(ProbeDrogueContact(pd))

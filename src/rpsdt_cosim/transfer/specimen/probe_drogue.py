@@ -47,7 +47,6 @@ from rpsdt_cosim.errors import TransferError
 from rpsdt_cosim.geometry.batch import BatchOverlaps, drogue_convex_shapes
 from rpsdt_cosim.geometry.coupling import BORE_DIAMETER_M, LATCH_X_M, latch_peak_force_per_stiffness
 from rpsdt_cosim.geometry.parts import (
-    AAR_LAB_SCALE,
     NOZZLE_TIP_DIAMETER_M,
     ContactGeometry,
     Part,
@@ -55,49 +54,16 @@ from rpsdt_cosim.geometry.parts import (
     drogue,
     probe_nozzle,
 )
+from rpsdt_cosim.scenario.specimen_tables import ProbeDrogueParams as ProbeDrogueParams  # [transfer.specimen.params]
 from rpsdt_cosim.spatial import Pose, PoseBatch, Vector, Wrench
 
 Point = tuple[float, float, float]
 _Anchor = tuple[float, float, float, float, float, float]  # drogue point, probe point: one flat tuple
 
 
-@dataclass(frozen=True)
-class ProbeDrogueParams:
-    """Parameters of :class:`ProbeDrogueContact` (lab scale, SI units).
-
-    Attributes
-    ----------
-    normal_stiffness_n_per_m
-        ``k_n``: normal force per penetration.
-    tangential_stiffness_n_per_m
-        ``k_t``: stiffness of the sticking tangential spring.
-    friction_coefficient
-        ``mu`` of Coulomb's law (static = kinetic).
-    latch_force_n
-        Latching force: the largest axial force of the latch rollers on a nozzle pushed in along the axis.
-    scale
-        Geometric scale of the specimens built by default (lab / full, 0.2).
-    """
-
-    normal_stiffness_n_per_m: float = 1.0e5
-    tangential_stiffness_n_per_m: float = 0.8e5
-    friction_coefficient: float = 0.3
-    latch_force_n: float = 4.0
-    scale: float = AAR_LAB_SCALE
-
-    @property
-    def latch_stiffness_n_per_m(self) -> float:
-        """Radial stiffness of each latch roller that gives ``latch_force_n`` (N/m)."""
-        return self.latch_force_n / latch_peak_force_per_stiffness(self.scale, NOZZLE_TIP_DIAMETER_M)
-
-    def __post_init__(self) -> None:
-        if not (self.normal_stiffness_n_per_m > 0.0 and self.tangential_stiffness_n_per_m > 0.0):
-            raise TransferError(f"probe-drogue stiffnesses must be > 0, got k_n={self.normal_stiffness_n_per_m}"
-                                f", k_t={self.tangential_stiffness_n_per_m}")
-        if not self.latch_force_n > 0.0:
-            raise TransferError(f"probe-drogue latch_force_n must be > 0, got {self.latch_force_n}")
-        if not self.friction_coefficient >= 0.0:
-            raise TransferError(f"probe-drogue friction coefficient must be >= 0, got {self.friction_coefficient}")
+def latch_stiffness_n_per_m(params: ProbeDrogueParams) -> float:
+    """Radial stiffness of each latch roller that gives ``params.latch_force_n`` (N/m)."""
+    return params.latch_force_n / latch_peak_force_per_stiffness(params.scale, NOZZLE_TIP_DIAMETER_M)
 
 
 @dataclass(frozen=True)
@@ -321,7 +287,7 @@ class ProbeDrogueContact:
             pair_names = batch.pair_names
             # Per body pair: the latch rollers' own stiffness and no friction (they roll).
             roller = np.array([_is_roller(name) for name in pair_names])
-            k_pair = np.where(roller, p.latch_stiffness_n_per_m, p.normal_stiffness_n_per_m)
+            k_pair = np.where(roller, latch_stiffness_n_per_m(p), p.normal_stiffness_n_per_m)
             mu_pair = np.where(roller, 0.0, p.friction_coefficient)
             f_n = np.take(k_pair, which) * depth
             data = np.hstack((row[:, None], Rc.reshape(-1, 9), tc, normal, point, point_p,
@@ -377,7 +343,7 @@ class ProbeDrogueContact:
         p = self.params
         n, point = c.normal, c.contact_point_m
         roller = _is_roller((c.body_a, c.body_b))
-        f_n = (p.latch_stiffness_n_per_m if roller else p.normal_stiffness_n_per_m) * c.penetration_m
+        f_n = (latch_stiffness_n_per_m(p) if roller else p.normal_stiffness_n_per_m) * c.penetration_m
         if anchor is None:  # first touch: the spring starts unstretched
             anchor = FrictionAnchor((c.body_a, c.body_b), _pt(point), _pt(pose_p_d.transform_point(point)))
         # Stretch of the spring: where the nozzle's material point is now, relative to its drogue anchor.

@@ -66,11 +66,15 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from enum import IntEnum
 from typing import Any
 
 from rpsdt_cosim.errors import TransferError
+
+# [transfer.specimen.params] of a tennis ball, declared with units and bounds in the scenario layer
+from rpsdt_cosim.scenario.specimen_tables import CreepUnit as CreepUnit
+from rpsdt_cosim.scenario.specimen_tables import TennisBallParams as TennisBallParams
 
 
 class Branch(IntEnum):
@@ -79,69 +83,6 @@ class Branch(IntEnum):
     SKELETON = 0
     UNLOADING = 1
     RELOADING = 2
-
-
-@dataclass(frozen=True)
-class CreepUnit:
-    """One Kelvin unit of the creep chain: final creep coefficient and its two time constants (s)."""
-
-    phi_inf: float
-    tau_s: float
-    tau_recovery_s: float
-
-
-@dataclass(frozen=True)
-class TennisBallParams:
-    """Parameters of :class:`TennisBallLaw` (SI units).
-
-    Attributes
-    ----------
-    diameter_m, mass_kg
-        ITF ball: 6.54-6.86 cm, 56.0-59.4 g.
-    k_initial_n_per_m, k_linear_n_per_m, knee_m
-        Initial flattening tangent ``k0``, linear-stage tangent ``k1``, knee length ``d_b``.
-    linear_limit_m, k_stiffening_n_per_m3
-        End of the linear stage ``d_lin`` and the cubic stiffening coefficient ``k3``.
-    unloading_exponent
-        ``q`` of the unloading curve (> 1).
-    creep
-        The Kelvin units of the creep chain; empty for no creep.
-    creep_reference_force_n
-        ``F_ref``: the load at which creep goes half as far as under a large load.
-    viscous_chi_s_per_m
-        Hunt-Crossley ``chi`` (s/m).
-    """
-
-    diameter_m: float = 0.067
-    mass_kg: float = 0.0577
-    k_initial_n_per_m: float = 22_200.0
-    k_linear_n_per_m: float = 3_500.0
-    knee_m: float = 0.0037
-    linear_limit_m: float = 0.035
-    k_stiffening_n_per_m3: float = 2.4e7
-    unloading_exponent: float = 1.40
-    creep: tuple[CreepUnit, ...] = (CreepUnit(0.08, 60.0, 600.0), CreepUnit(0.30, 900.0, 9_000.0))
-    creep_reference_force_n: float = 100.0
-    viscous_chi_s_per_m: float = 0.0577
-
-    def __post_init__(self) -> None:
-        positive = {"diameter_m": self.diameter_m, "k_linear_n_per_m": self.k_linear_n_per_m,
-                    "knee_m": self.knee_m, "creep_reference_force_n": self.creep_reference_force_n}
-        for name, value in positive.items():
-            if not value > 0.0:
-                raise TransferError(f"tennis ball parameter {name} must be > 0, got {value}")
-        if not self.k_initial_n_per_m >= self.k_linear_n_per_m:
-            raise TransferError(f"tennis ball k_initial_n_per_m ({self.k_initial_n_per_m}) must be >= "
-                                f"k_linear_n_per_m ({self.k_linear_n_per_m})")
-        if not self.unloading_exponent > 1.0:
-            raise TransferError(f"tennis ball unloading_exponent must be > 1, got {self.unloading_exponent}")
-        for unit in self.creep:
-            if unit.phi_inf < 0.0 or unit.tau_s <= 0.0 or unit.tau_recovery_s <= 0.0:
-                raise TransferError(f"creep unit {unit} needs phi_inf >= 0 and positive time constants")
-
-    def without_creep(self) -> TennisBallParams:
-        """The same ball with the creep chain removed."""
-        return replace(self, creep=())
 
 
 @dataclass(frozen=True)
