@@ -58,3 +58,61 @@ def write_plate_scenario(out_dir: Path, fmu: Path, start: str, name: str) -> Pat
 def plate_scenario() -> Callable[[Path, Path, str, str], Path]:
     """``write(out_dir, fmu, start, name) -> scenario path``: see ``write_plate_scenario``."""
     return write_plate_scenario
+
+
+#: The end of the FMI type tests' pair scenarios: substructure "a" drives a probe sphere against a fixed
+#: ground sphere, through the ideal transfer system and a 1 kN/m linear spring, with no figures.
+TWO_SPHERES_IDEAL = """
+[bodies.ground]
+shape = "sphere"
+dimensions_m = [0.1]
+[bodies.probe]
+substructure = "a"
+shape = "sphere"
+dimensions_m = [0.1]
+[contact]
+body_a = "ground"
+body_b = "probe"
+[transfer]
+kind = "ideal"
+[transfer.specimen]
+kind = "linear_spring"
+params = { stiffness_n_per_m = 1000.0 }
+[outputs]
+figures = false
+"""
+
+
+def write_pair_scenario(path: Path, head: str) -> Path:
+    """``head`` (its [scenario], [run], [steps], [substructures.*] with an "a", [connections]) ended by
+    ``TWO_SPHERES_IDEAL``, written to ``path``."""
+    path.write_text(head.rstrip("\n") + "\n" + TWO_SPHERES_IDEAL.lstrip("\n"))
+    return path
+
+
+@pytest.fixture(scope="session")
+def pair_scenario() -> Callable[[Path, str], Path]:
+    """``write(path, head) -> path``: see ``write_pair_scenario``."""
+    return write_pair_scenario
+
+
+def check_refused(capsys: pytest.CaptureFixture[str], argv: list[str], path: Path, expected: list[str],
+                  after_file: str = "") -> str:
+    """``rpsdt-cosim argv`` refuses with exit code 2 and one line, no traceback and nothing on stdout, that
+    starts with ``path`` (then ``after_file``) and holds every part of ``expected``; the line."""
+    from rpsdt_cosim.cli import main
+
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    err = captured.err
+    assert "Traceback" not in err and captured.out == "" and err.count("\n") == 1, err
+    assert err.startswith(f"rpsdt-cosim: error: {path}: {after_file}"), err
+    for part in expected:
+        assert part in err, (part, err)
+    return err
+
+
+@pytest.fixture(scope="session")
+def refused() -> Callable[[pytest.CaptureFixture[str], list[str], Path, list[str], str], str]:
+    """``refused(capsys, argv, path, expected, after_file="") -> message``: see ``check_refused``."""
+    return check_refused

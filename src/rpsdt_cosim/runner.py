@@ -452,15 +452,24 @@ def run_scenario_cli(args: argparse.Namespace) -> int:
 
         live = LiveView(args.live)
         print(f"rpsdt-cosim: live view on {live.url} (Foxglove: Open connection, Foxglove WebSocket)")
-    beacon = child_beacon()  # a supervised run's child tells its parent how far it got (supervise.py)
+    return _run_reported(lambda on_progress: run_scenario(sc, out_dir, figures=not args.no_figures,
+                                                          progress=not args.quiet, tee=live, on_progress=on_progress),
+                         live.close if live is not None else None)
+
+
+def _run_reported(run: Callable[[Callable[[MasterState], None] | None], RunOutcome],
+                  close: Callable[[], None] | None = None) -> int:
+    """``run(on_progress)`` with a supervised child's beacon informed (supervise.py), then ``close()``; print
+    the summary and return the exit code.  An error raised out of the run (the folder locked, say) has its
+    own message."""
+    beacon = child_beacon()
     if beacon is not None:
         beacon.start()
     try:
-        outcome = run_scenario(sc, out_dir, figures=not args.no_figures, progress=not args.quiet, tee=live,
-                               on_progress=beacon.progress if beacon else None)
-    finally:  # an error raised out of run_scenario (the folder locked, say) has its own message
-        if live is not None:
-            live.close()
+        outcome = run(beacon.progress if beacon else None)
+    finally:
+        if close is not None:
+            close()
         if beacon is not None:
             beacon.done()
     _print_summary(outcome)
@@ -477,16 +486,5 @@ def resume_run_cli(args: argparse.Namespace) -> int:
     keep_summary(args.run_dir, int(cp.manifest["segment"]))
     print(f"rpsdt-cosim: resuming {sc.name} from t = {cp.ticks * 1e-9:.9g} s "
           f"(pseudostep {cp.manifest['n_pseudo_steps']})")
-    beacon = child_beacon()
-    if beacon is not None:
-        beacon.start()
-    try:
-        outcome = run_scenario(sc, args.run_dir, figures=not args.no_figures, progress=not args.quiet, resume=cp,
-                               on_progress=beacon.progress if beacon else None)
-    finally:
-        if beacon is not None:
-            beacon.done()
-    _print_summary(outcome)
-    if outcome.exit_code != 0:
-        print(f"rpsdt-cosim: {outcome.status}: {outcome.message}", file=sys.stderr)
-    return outcome.exit_code
+    return _run_reported(lambda on_progress: run_scenario(sc, args.run_dir, figures=not args.no_figures,
+                                                          progress=not args.quiet, resume=cp, on_progress=on_progress))

@@ -24,8 +24,9 @@ def counter_fmu(tmp_path_factory: pytest.TempPathFactory, python_fmu_builder: An
     return fmu
 
 
-def _scenario(tmp_path: Path, fmu: Path) -> Path:
-    text = f"""
+def _head(fmu: Path) -> str:
+    """Two Counter2 instances, b fed by a's Integer and Boolean outputs (conftest ends the scenario)."""
+    return f"""
 [scenario]
 name = "fmi2_pair"
 [run]
@@ -45,31 +46,14 @@ outputs = {{ yi = "yi", yb = "yb" }}
 [connections]
 "b.ui" = "a.yi"
 "b.ub" = "a.yb"
-[bodies.ground]
-shape = "sphere"
-dimensions_m = [0.1]
-[bodies.probe]
-substructure = "a"
-shape = "sphere"
-dimensions_m = [0.1]
-[contact]
-body_a = "ground"
-body_b = "probe"
-[transfer]
-kind = "ideal"
-[transfer.specimen]
-kind = "linear_spring"
-params = {{ stiffness_n_per_m = 1000.0 }}
-[outputs]
-figures = false
 """
-    path = tmp_path / "pair.toml"
-    path.write_text(text)
-    return path
 
 
-def test_integer_and_boolean_connections_hold_at_t0_and_match_fmpy(tmp_path: Path, counter_fmu: Path) -> None:
-    outcome = run_scenario(load_checked(_scenario(tmp_path, counter_fmu)), tmp_path / "run", figures=False,
+def test_integer_and_boolean_connections_hold_at_t0_and_match_fmpy(
+    tmp_path: Path, counter_fmu: Path, pair_scenario: Any,
+) -> None:
+    path = pair_scenario(tmp_path / "pair.toml", _head(counter_fmu))
+    outcome = run_scenario(load_checked(path), tmp_path / "run", figures=False,
                            progress=False)
     assert outcome.status == "completed" and outcome.history is not None
     cols = {}

@@ -80,8 +80,9 @@ def test_every_type_started_read_and_written_as_fmpy_does(types3_fmu: Path) -> N
     np.testing.assert_array_equal(ours["big_out"], 12345678901 + np.arange(6))
 
 
-def _scenario(tmp_path: Path, fmu: Path, a_start: str = "", extra: str = "") -> Path:
-    text = f"""
+def _head(fmu: Path, a_start: str = "", extra: str = "") -> str:
+    """Two Types3 instances, b fed by a's outputs of every kind (conftest ends the scenario)."""
+    return f"""
 [scenario]
 name = "fmi3_pair"
 [run]
@@ -103,31 +104,13 @@ outputs = {{ echo = "echo", yi = "yi", yb = "yb" }}
 "b.u" = "a.y"
 "b.ui" = "a.yi"
 "b.ub" = "a.yb"
-[bodies.ground]
-shape = "sphere"
-dimensions_m = [0.1]
-[bodies.probe]
-substructure = "a"
-shape = "sphere"
-dimensions_m = [0.1]
-[contact]
-body_a = "ground"
-body_b = "probe"
-[transfer]
-kind = "ideal"
-[transfer.specimen]
-kind = "linear_spring"
-params = {{ stiffness_n_per_m = 1000.0 }}
-[outputs]
-figures = false
 """
-    path = tmp_path / "pair.toml"
-    path.write_text(text)
-    return path
 
 
-def test_connections_of_every_kind_hold_at_t0_and_match_fmpy(tmp_path: Path, types3_fmu: Path) -> None:
-    sc = load_checked(_scenario(tmp_path, types3_fmu))
+def test_connections_of_every_kind_hold_at_t0_and_match_fmpy(
+    tmp_path: Path, types3_fmu: Path, pair_scenario: Any,
+) -> None:
+    sc = load_checked(pair_scenario(tmp_path / "pair.toml", _head(types3_fmu)))
     outcome = run_scenario(sc, tmp_path / "run", figures=False, progress=False)
     assert outcome.status == "completed" and outcome.history is not None
     a = np.asarray(outcome.history.outputs["a"])
@@ -152,9 +135,11 @@ def test_connections_of_every_kind_hold_at_t0_and_match_fmpy(tmp_path: Path, typ
     np.testing.assert_allclose(col_b["echo"], 1.0 + np.maximum(np.arange(11) - 1, 0) * H, rtol=1e-6)
 
 
-def test_terminate_simulation_ends_the_run_there_as_fmpy_does(tmp_path: Path, types3_fmu: Path) -> None:
+def test_terminate_simulation_ends_the_run_there_as_fmpy_does(
+    tmp_path: Path, types3_fmu: Path, pair_scenario: Any,
+) -> None:
     out = tmp_path / "run"
-    path = _scenario(tmp_path, types3_fmu, a_start=", t_end = 0.03")
+    path = pair_scenario(tmp_path / "pair.toml", _head(types3_fmu, a_start=", t_end = 0.03"))
     assert main([str(path), "--out", str(out), "--quiet"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed"
@@ -168,10 +153,10 @@ def test_terminate_simulation_ends_the_run_there_as_fmpy_does(tmp_path: Path, ty
 
 @pytest.mark.parametrize("variable_step", [True, False])
 def test_adaptive_free_steps_only_where_the_fmu_takes_variable_steps(
-    tmp_path: Path, types3_fmu: Path, types3_fixed_step_fmu: Path, variable_step: bool
+    tmp_path: Path, types3_fmu: Path, types3_fixed_step_fmu: Path, variable_step: bool, pair_scenario: Any,
 ) -> None:
     fmu = types3_fmu if variable_step else types3_fixed_step_fmu
-    path = _scenario(tmp_path, fmu, extra="free_step_max_s = 0.05")
+    path = pair_scenario(tmp_path / "pair.toml", _head(fmu, extra="free_step_max_s = 0.05"))
     text = path.read_text()
     cut = text.index("[substructures.b]")
     path.write_text(text[:cut] + text[text.index("[bodies.ground]"):])  # no connections: adaptive possible

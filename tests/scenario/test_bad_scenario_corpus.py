@@ -13,6 +13,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -114,7 +115,8 @@ CASES: list[tuple[str, tuple[str, str] | None, list[str], list[str]]] = [
 ]
 
 
-# The same for FMI 3.0: two instances of the test model Types3 (tests/fmu/fmi3/), connected.
+# The same for FMI 3.0: two instances of the test model Types3 (tests/fmu/fmi3/), connected; conftest's
+# write_pair_scenario ends it with the two spheres, the ideal transfer and the spring.
 PAIR = """
 [scenario]
 name = "pair"
@@ -134,21 +136,6 @@ inputs = { u = "u" }
 outputs = { echo = "echo" }
 [connections]
 "b.u" = "a.y"
-[bodies.ground]
-shape = "sphere"
-dimensions_m = [0.1]
-[bodies.probe]
-substructure = "a"
-shape = "sphere"
-dimensions_m = [0.1]
-[contact]
-body_a = "ground"
-body_b = "probe"
-[transfer]
-kind = "ideal"
-[transfer.specimen]
-kind = "linear_spring"
-params = { stiffness_n_per_m = 1000.0 }
 """
 A_START = "start = { u = 0.5 }"
 A_OUTPUTS = 'outputs = { z = "z", y = "y", yi = "yi" }'
@@ -193,25 +180,19 @@ def types3_fmu(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.mark.parametrize(("edit", "expected"), [c[1:] for c in FMI3_CASES], ids=[c[0] for c in FMI3_CASES])
 def test_fmi3_scenarios_are_refused_with_exit_2_naming_the_key(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], types3_fmu: Path,
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], types3_fmu: Path, pair_scenario: Any, refused: Any,
     edit: tuple[str, str], expected: list[str],
 ) -> None:
     old, new = edit
     assert old in PAIR, old
-    path = tmp_path / "pair.toml"
-    path.write_text(PAIR.replace(old, new, 1).replace("@FMU@", str(types3_fmu)))
-    assert main(["validate", str(path)]) == 2
-    captured = capsys.readouterr()
-    err = captured.err
-    assert "Traceback" not in err and captured.out == "" and err.count("\n") == 1, err
-    assert err.startswith(f"rpsdt-cosim: error: {path}: key '"), err
-    for part in expected:
-        assert part in err, (part, err)
+    path = pair_scenario(tmp_path / "pair.toml", PAIR.replace(old, new, 1).replace("@FMU@", str(types3_fmu)))
+    refused(capsys, ["validate", str(path)], path, expected, "key '")
 
 
-def test_the_unchanged_fmi3_pair_is_valid(tmp_path: Path, capsys: pytest.CaptureFixture[str], types3_fmu: Path) -> None:
-    path = tmp_path / "pair.toml"
-    path.write_text(PAIR.replace("@FMU@", str(types3_fmu)))
+def test_the_unchanged_fmi3_pair_is_valid(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], types3_fmu: Path, pair_scenario: Any,
+) -> None:
+    path = pair_scenario(tmp_path / "pair.toml", PAIR.replace("@FMU@", str(types3_fmu)))
     assert main(["validate", str(path)]) == 0, capsys.readouterr().err
 
 
@@ -228,18 +209,11 @@ def _scenario(tmp_path: Path, edit: tuple[str, str] | None) -> Path:
 
 @pytest.mark.parametrize(("edit", "overrides", "expected"), [c[1:] for c in CASES], ids=[c[0] for c in CASES])
 def test_validate_refuses_with_exit_2_naming_the_key(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str], droptest_fmu: Path,
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], droptest_fmu: Path, refused: Any,
     edit: tuple[str, str] | None, overrides: list[str], expected: list[str],
 ) -> None:
     path = _scenario(tmp_path, edit)
-    argv = ["validate", str(path)] + [arg for item in overrides for arg in ("--set", item)]
-    assert main(argv) == 2
-    captured = capsys.readouterr()
-    err = captured.err
-    assert "Traceback" not in err and captured.out == ""
-    assert err.startswith(f"rpsdt-cosim: error: {path}: ") and err.count("\n") == 1, err
-    for part in expected:
-        assert part in err, (part, err)
+    refused(capsys, ["validate", str(path)] + [arg for item in overrides for arg in ("--set", item)], path, expected)
 
 
 def test_the_unchanged_base_is_valid(tmp_path: Path, capsys: pytest.CaptureFixture[str], droptest_fmu: Path) -> None:

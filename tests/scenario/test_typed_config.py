@@ -7,10 +7,10 @@ from __future__ import annotations
 import dataclasses
 import typing
 from pathlib import Path
+from typing import Any
 
 import pytest
 
-from rpsdt_cosim.cli import main
 from rpsdt_cosim.scenario import load_scenario
 from rpsdt_cosim.scenario.model import TransferSpec
 from rpsdt_cosim.scenario.specimen_tables import LinearSpringParams, ProbeDrogueParams, TennisBallParams
@@ -71,20 +71,14 @@ CASES: list[tuple[str, Path, str, list[str]]] = [
 
 @pytest.mark.parametrize(("base", "override", "expected"), [c[1:] for c in CASES], ids=[c[0] for c in CASES])
 def test_validate_refuses_each_table_before_any_fmu(
-    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], base: Path, override: str,
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], refused: Any, base: Path, override: str,
     expected: list[str],
 ) -> None:
     def no_fmu(*_: object) -> None:
         raise AssertionError("an FMU was opened before the scenario's tables were checked")
 
     monkeypatch.setattr("rpsdt_cosim.runner.check_fmu_variables", no_fmu)
-    assert main(["validate", str(base), "--set", override]) == 2
-    captured = capsys.readouterr()
-    err = captured.err
-    assert "Traceback" not in err and captured.out == "" and err.count("\n") == 1, err
-    assert err.startswith(f"rpsdt-cosim: error: {base}: key '"), err
-    for part in expected:
-        assert part in err, (part, err)
+    refused(capsys, ["validate", str(base), "--set", override], base, expected, "key '")
 
 
 def test_the_tables_arrive_typed_and_the_controller_keeps_one_set_of_defaults() -> None:

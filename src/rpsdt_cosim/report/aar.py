@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from rpsdt_cosim.master.history import RunHistory
-from rpsdt_cosim.report._mpl import pyplot
+from rpsdt_cosim.report._mpl import finish, pyplot, save
 from rpsdt_cosim.report.phases import contact_phases
 from rpsdt_cosim.scenario.model import Scenario
 
@@ -62,19 +62,16 @@ def aar_figures(sc: Scenario, history: RunHistory, out_dir: Path, events: Mappin
     s = AarSeries(sc, history)
     ev = dict(events or {})
     phases = [(p.start_s, p.end_s) for p in contact_phases(history)]
-    written = []
+    written: list[Path] = []
     if s.has("pitch"):
         tip = np.degrees(s.role("pitch"))
         fig, ax = plt.subplots(figsize=(7, 4))
         _shade(ax, phases)
         ax.plot(s.t, tip[0] - tip, lw=1, color="k", label="tip from trim (nose down +)")
         _mark(ax, ev)
-        ax.set_xlabel("time from start of run (s)")
-        ax.set_ylabel("drogue pitch perturbation (deg)")
-        ax.set_title("Drogue tip about its y axis (grey: contact phases)")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-        written.append(_save(fig, out_dir / "drogue_pitch.png"))
+        finish(ax, "time from start of run (s)", "drogue pitch perturbation (deg)",
+               "Drogue tip about its y axis (grey: contact phases)", fontsize=8)
+        save(fig, out_dir / "drogue_pitch.png", written=written)
     if all(s.has(r) for r in ("cg_x", "cg_z", "bj_x", "bj_z")):
         fig, axes = plt.subplots(3, 1, figsize=(7, 7), sharex=True)
         for ax, axis, what in zip(axes, "xyz", ("forward", "right", "down"), strict=True):
@@ -89,7 +86,7 @@ def aar_figures(sc: Scenario, history: RunHistory, out_dir: Path, events: Mappin
         axes[0].legend(fontsize=8)
         axes[0].set_title("Fig. 8: drogue CG and ball joint, tanker frame (x fwd, y right, z down)")
         axes[-1].set_xlabel("time from start of run (s)")
-        written.append(_save(fig, out_dir / "fig8_drogue_trajectory.png"))
+        save(fig, out_dir / "fig8_drogue_trajectory.png", written=written)
     if history.pseudosteps:
         written.append(_fig9(history, phases, ev, out_dir))
     if s.has("tension_drum") or s.has("tension_end"):
@@ -99,12 +96,8 @@ def aar_figures(sc: Scenario, history: RunHistory, out_dir: Path, events: Mappin
             if s.has(role):
                 ax.plot(s.t, s.role(role) / 1e3, label=label, lw=1)
         _mark(ax, ev)
-        ax.set_xlabel("time from start of run (s)")
-        ax.set_ylabel("hose tension (kN)")
-        ax.set_title("Fig. 10: hose tension")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-        written.append(_save(fig, out_dir / "fig10_hose_tension.png"))
+        finish(ax, "time from start of run (s)", "hose tension (kN)", "Fig. 10: hose tension", fontsize=8)
+        save(fig, out_dir / "fig10_hose_tension.png", written=written)
     shape = s.hose_shape()
     if shape is not None:
         xs, zs = shape
@@ -114,12 +107,8 @@ def aar_figures(sc: Scenario, history: RunHistory, out_dir: Path, events: Mappin
         for k, i in enumerate(picks):
             ax.plot(xs[i], zs[i], color=cmap(k / (len(picks) - 1)), lw=1, label=f"t = {s.t[i]:.2f} s")
         ax.invert_yaxis()
-        ax.set_xlabel("x, tanker frame (m, forward)")
-        ax.set_ylabel("z (m, down)")
-        ax.set_title("Hose shape through the run")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, ncol=3)
-        written.append(_save(fig, out_dir / "hose_shape.png"))
+        finish(ax, "x, tanker frame (m, forward)", "z (m, down)", "Hose shape through the run", fontsize=7, ncol=3)
+        save(fig, out_dir / "hose_shape.png", written=written)
     return written
 
 
@@ -173,7 +162,7 @@ def _fig9(history: RunHistory, phases: list[tuple[float, float]], ev: Mapping[st
     fig.suptitle("Fig. 9: contact wrench on the drogue, drogue frame (x fwd along the axis, z down); "
                  "moments about the frame origin,\non the drogue axis in the coupling's aft face. "
                  "Grey: contact phases; no lines across free phases", fontsize=9)
-    return _save(fig, out_dir / "fig9_contact_wrench.png")
+    return save(fig, out_dir / "fig9_contact_wrench.png")
 
 
 def _shade(ax: Any, phases: list[tuple[float, float]]) -> None:
@@ -187,10 +176,3 @@ def _mark(ax: Any, ev: Mapping[str, Any]) -> None:
         value = ev.get(key)
         if value is not None:
             ax.axvline(float(value), color="C3", ls=style, lw=1, label=label)
-
-
-def _save(fig: Any, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    pyplot().close(fig)
-    return path

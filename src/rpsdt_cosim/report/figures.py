@@ -4,12 +4,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from rpsdt_cosim.master.history import RunHistory
-from rpsdt_cosim.report._mpl import pyplot
+from rpsdt_cosim.report._mpl import finish, pyplot, save
 from rpsdt_cosim.report.droplabels import labels_for, spring_contact, spring_stiffness
 from rpsdt_cosim.report.phases import contact_phases
 from rpsdt_cosim.scenario.model import Scenario
@@ -23,11 +22,6 @@ class ReferenceTrace:
     z_m: np.ndarray
     force_n: np.ndarray
     label: str = "drop-rig model (filmed at 1500 frames/s)"
-
-
-def _legend(ax: Any, **kwargs: Any) -> None:
-    if ax.get_legend_handles_labels()[0]:
-        ax.legend(**kwargs)
 
 
 def _pseudo_arrays(history: RunHistory) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -50,22 +44,14 @@ def droptest_figures(history: RunHistory, z_series: np.ndarray, out_dir: Path,
     names = labels_for(sc)
     out_dir.mkdir(parents=True, exist_ok=True)
     t = history.time_array()
-    written = []
+    written: list[Path] = []
 
     fig, ax = plt.subplots(figsize=(7, 4))
     ax.plot(t, z_series, label=names.run, lw=1.2)
     if reference is not None:
         ax.plot(reference.t_s, reference.z_m, ".", ms=1.5, label=reference.label, alpha=0.6)
-    ax.set_xlabel("pseudo time (s)")
-    ax.set_ylabel("plate height z (m)")
-    ax.set_title("(a) plate trajectory")
-    ax.grid(alpha=0.3)
-    _legend(ax)
-    path = out_dir / "fig7a_trajectory.png"
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    written.append(path)
+    finish(ax, "pseudo time (s)", "plate height z (m)", "(a) plate trajectory")
+    save(fig, out_dir / "fig7a_trajectory.png", 130, written)
 
     phases = contact_phases(history)
     pt, gap, fz, idx = _pseudo_arrays(history)
@@ -84,16 +70,8 @@ def droptest_figures(history: RunHistory, z_series: np.ndarray, out_dir: Path,
             rsel = (reference.t_s >= first.start_s - 3 * margin) & (reference.t_s <= first.end_s + 5 * margin)
             ax.plot((reference.t_s[rsel] - first.start_s) * 1e3, reference.force_n[rsel],
                     label=f"{reference.label.split(' (')[0]} (m * z'' from tracking, running mean)")
-    ax.set_xlabel("time from first touch (ms)")
-    ax.set_ylabel("contact force (N)")
-    ax.set_title("(b) contact force on first impact")
-    ax.grid(alpha=0.3)
-    _legend(ax)
-    path = out_dir / "fig7b_first_impact_force.png"
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    written.append(path)
+    finish(ax, "time from first touch (ms)", "contact force (N)", "(b) contact force on first impact")
+    save(fig, out_dir / "fig7b_first_impact_force.png", 130, written)
 
     fig, ax = plt.subplots(figsize=(6, 4.5))
     for k in range(1, min(4, len(phases)) + 1):
@@ -103,16 +81,8 @@ def droptest_figures(history: RunHistory, z_series: np.ndarray, out_dir: Path,
     if k_spring is not None and np.any(gap <= 0.0):
         d = np.linspace(0.0, float(-gap.min()), 50)
         ax.plot(d * 1e3, float(k_spring) * d, "k--", lw=1.0, label=f"closed form F = k d (k = {k_spring:g} N/m)")
-    ax.set_xlabel(names.deformation)
-    ax.set_ylabel("contact force (N)")
-    ax.set_title("(c) force against deformation, first four contacts")
-    ax.grid(alpha=0.3)
-    _legend(ax)
-    path = out_dir / "fig7c_force_deformation.png"
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    written.append(path)
+    finish(ax, names.deformation, "contact force (N)", "(c) force against deformation, first four contacts")
+    save(fig, out_dir / "fig7c_force_deformation.png", 130, written)
     return written
 
 
@@ -121,32 +91,18 @@ def generic_figures(history: RunHistory, out_dir: Path) -> list[Path]:
     plt = pyplot()
     out_dir.mkdir(parents=True, exist_ok=True)
     t = history.time_array()
-    written = []
+    written: list[Path] = []
     for sub, names in history.output_names.items():
         fig, ax = plt.subplots(figsize=(7, 4))
         data = np.asarray(history.outputs[sub])
         for i, name in enumerate(names[:12]):
             ax.plot(t, data[:, i], label=name)
-        ax.set_xlabel("pseudo time (s)")
-        ax.set_title(f"substructure {sub}")
-        ax.grid(alpha=0.3)
-        _legend(ax, fontsize=7)
-        path = out_dir / f"substructure_{sub}.png"
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        written.append(path)
+        finish(ax, "pseudo time (s)", title=f"substructure {sub}", fontsize=7)
+        save(fig, out_dir / f"substructure_{sub}.png", 110, written)
     fig, ax = plt.subplots(figsize=(7, 4))
     wrench = np.asarray(history.force_b)
     for i, name in enumerate(("fx", "fy", "fz")):
         ax.plot(t, wrench[:, i], label=name)
-    ax.set_xlabel("pseudo time (s)")
-    ax.set_ylabel("contact force on body B (N)")
-    ax.grid(alpha=0.3)
-    _legend(ax)
-    path = out_dir / "contact_force.png"
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    written.append(path)
+    finish(ax, "pseudo time (s)", "contact force on body B (N)")
+    save(fig, out_dir / "contact_force.png", 110, written)
     return written

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from rpsdt_cosim.report._mpl import pyplot
+from rpsdt_cosim.report._mpl import pyplot, save
 from rpsdt_cosim.transfer.imperfections import JointLoadLog
 
 
@@ -35,7 +35,7 @@ def lab_error_figures(rows: list[dict[str, Any]], loads: JointLoadLog, out_dir: 
     plt = pyplot()
     out_dir.mkdir(parents=True, exist_ok=True)
     t = np.array([r["sim_time_s"] for r in rows])
-    paths = []
+    paths: list[Path] = []
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     ax1.plot(t, 1e6 * np.array([r["tracking_error_m"] for r in rows]), ".", ms=2, label="true (external reference)")
     ax1.plot(t, 1e6 * np.array([r["apparent_error_m"] for r in rows]), ".", ms=2, label="apparent (robot encoders)")
@@ -45,10 +45,7 @@ def lab_error_figures(rows: list[dict[str, Any]], loads: JointLoadLog, out_dir: 
     ax2.plot(t, [r["apparent_error_deg"] for r in rows], ".", ms=2)
     ax2.set_ylabel("rotation error (°)")
     ax2.set_xlabel("simulation time (s)")
-    fig.tight_layout()
-    paths.append(out_dir / "tracking_error.png")
-    fig.savefig(paths[-1], dpi=120)
-    plt.close(fig)
+    save(fig, out_dir / "tracking_error.png", written=paths)
     if loads.rows:
         fig, ax = plt.subplots(figsize=(7, 4))
         peaks = np.array([r["peak_nm"] for r in loads.rows]) / loads.ratings_nm[None, :]
@@ -60,18 +57,12 @@ def lab_error_figures(rows: list[dict[str, Any]], loads: JointLoadLog, out_dir: 
         ax.set_xlabel("lab time (h)")
         ax.set_ylabel("peak joint torque (% of rating)")
         ax.legend(fontsize=7, ncol=3)
-        fig.tight_layout()
-        paths.append(out_dir / "joint_torques.png")
-        fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
+        save(fig, out_dir / "joint_torques.png", written=paths)
     comp = np.array([r["compensation_error_sim_n"] for r in rows])
     if np.any(comp):
         fig, ax = plt.subplots(figsize=(7, 3.5))
         ax.plot(t, comp, ".", ms=2)
         ax.set_xlabel("simulation time (s)")
         ax.set_ylabel("gravity compensation error,\nfull scale (N)")
-        fig.tight_layout()
-        paths.append(out_dir / "compensation_error.png")
-        fig.savefig(paths[-1], dpi=120)
-        plt.close(fig)
+        save(fig, out_dir / "compensation_error.png", written=paths)
     return paths

@@ -2,16 +2,9 @@
 
 from __future__ import annotations
 
+from rpsdt_cosim.scenario import transfer_tables as tables
 from rpsdt_cosim.scenario.schema import Field, FreeTable, MapOf, Settings, Table
 from rpsdt_cosim.scenario.specimen_tables import SPECIMEN_PARAMS
-from rpsdt_cosim.scenario.transfer_tables import (
-    ControllerSettings,
-    ErrorBudget,
-    FtSensorParams,
-    LabOptions,
-    RealtimeSettings,
-    SslcLimits,
-)
 
 POSE_ROLES = ("x", "y", "z", "qw", "qx", "qy", "qz", "roll", "pitch", "yaw")
 WRENCH_ROLES = ("fx", "fy", "fz", "mx", "my", "mz")
@@ -97,12 +90,12 @@ TRANSFER = Table(
                 "creep": Field("bool", default=True),
             }
         ),
-        "sensor": Settings(FtSensorParams),
-        "controller": Settings(ControllerSettings),
-        "sslc": Settings(SslcLimits),
-        "realtime": Settings(RealtimeSettings),
-        "errors": Settings(ErrorBudget),
-        "lab": Settings(LabOptions),
+        "sensor": Settings(tables.FtSensorParams),
+        "controller": Settings(tables.ControllerSettings),
+        "sslc": Settings(tables.SslcLimits),
+        "realtime": Settings(tables.RealtimeSettings),
+        "errors": Settings(tables.ErrorBudget),
+        "lab": Settings(tables.LabOptions),
         "seed": Field("int", default=1, min=0),
     }
 )
