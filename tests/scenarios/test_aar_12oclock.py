@@ -19,12 +19,16 @@ SCENARIO = ROOT / "scenarios" / "aar_12oclock.toml"
 DOCKING = ROOT / "scenarios" / "aar_12oclock_docking.toml"
 
 
-@pytest.fixture(scope="module")
-def aar(tmp_path_factory: pytest.TempPathFactory) -> RunOutcome:
-    sc = load_checked(SCENARIO, ["transfer.kind=ideal", "run.stop_time_s=3.5"])
-    outcome = run_scenario(sc, tmp_path_factory.mktemp("aar"), figures=False, progress=False)
+def _completed(path: Path, overrides: list[str], out_dir: Path) -> RunOutcome:
+    """The scenario run without figures; it must complete."""
+    outcome = run_scenario(load_checked(path, overrides), out_dir, figures=False, progress=False)
     assert outcome.status == "completed", outcome.message
     return outcome
+
+
+@pytest.fixture(scope="module")
+def aar(tmp_path_factory: pytest.TempPathFactory) -> RunOutcome:
+    return _completed(SCENARIO, ["transfer.kind=ideal", "run.stop_time_s=3.5"], tmp_path_factory.mktemp("aar"))
 
 
 def test_the_first_swing_peaks_at_a_few_degrees_and_reverses_before_the_receiver_stops(aar: RunOutcome) -> None:
@@ -51,10 +55,7 @@ def test_the_nozzle_slides_into_the_bore_and_the_drogue_aligns_with_the_probe(aa
 
 @pytest.fixture(scope="module")
 def docking(tmp_path_factory: pytest.TempPathFactory) -> RunOutcome:
-    sc = load_checked(DOCKING, ["transfer.kind=ideal", "run.stop_time_s=1.2"])
-    outcome = run_scenario(sc, tmp_path_factory.mktemp("docking"), figures=False, progress=False)
-    assert outcome.status == "completed", outcome.message
-    return outcome
+    return _completed(DOCKING, ["transfer.kind=ideal", "run.stop_time_s=1.2"], tmp_path_factory.mktemp("docking"))
 
 
 def test_the_docking_variant_latches_and_ends_coupled_on_the_drogue_axis(docking: RunOutcome) -> None:
@@ -131,9 +132,7 @@ def test_the_whip_is_measured_at_the_drogue_and_the_wave_peak_at_the_drum(aar: R
 
 
 def test_aar_emulated_lab_reproduces_the_relative_pose(tmp_path: Path) -> None:
-    sc = load_checked(SCENARIO, ["run.stop_time_s=0.26"])
-    outcome = run_scenario(sc, tmp_path, figures=False, progress=False)
-    assert outcome.status == "completed", outcome.message
+    outcome = _completed(SCENARIO, ["run.stop_time_s=0.26"], tmp_path)
     s: dict[str, Any] = outcome.summary
     assert s["n_pseudo_steps"] > 20 and s["n_contact_phases"] >= 1
     # Both robots move (split "both"), and the relative pose is reproduced as the paper's robots did.

@@ -21,10 +21,13 @@ import difflib
 import math
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from rpsdt_cosim.errors import RpsdtError, ScenarioError, TransferError
 from rpsdt_cosim.spatial import Pose
+
+if TYPE_CHECKING:
+    from rpsdt_cosim.scenario.schema import Where
 
 T = TypeVar("T")
 _META = "rpsdt_setting"
@@ -43,7 +46,6 @@ class Setting:
     above: float | None = None  # exclusive lower bound (``positive`` is ``above=0``)
     length: int | None = None  # for ``floats``
     choices: tuple[str, ...] | None = None
-    optional: bool = False  # the default None means "derived", see ``doc``
     doc: str = ""
 
     def bounds_text(self) -> str:
@@ -77,7 +79,7 @@ def setting(default: Any = _MISSING, unit: str = "", *, kind: str = "", min: flo
     kind = kind or _infer_kind(sample)
     if kind not in KINDS:
         raise TypeError(f"setting kind {kind!r} is not one of {KINDS}")
-    meta = {_META: Setting(kind, unit, min, max, 0.0 if positive else above, length, choices, sample is None, doc)}
+    meta = {_META: Setting(kind, unit, min, max, 0.0 if positive else above, length, choices, doc)}
     if default_factory is not None:
         return dataclasses.field(default_factory=default_factory, metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
@@ -169,12 +171,12 @@ def _what_to_do(spec: Setting) -> str:
     return f" Set a value {bounds}{unit}{meaning}." if bounds else (f" ({spec.doc})" if spec.doc else "")
 
 
-def read_settings(cls: type[T], table: Any, where: Any, fixed: Mapping[str, Any] | None = None) -> T:
+def read_settings(cls: type[T], table: Any, where: Where, fixed: Mapping[str, Any] | None = None) -> T:
     """The table as ``cls``: unknown keys with the closest name, types, lengths and bounds by key.
 
-    ``where`` is a :class:`rpsdt_cosim.scenario.schema.Where` (file and table); ``fixed`` sets fields that
-    are not keys (the probe-drogue's scale from ``transfer.geometric_scale``).  A key in the class's
-    ``REFUSED`` map is refused with its reason; the class's own ``__post_init__`` checks across keys.
+    ``where`` names the file and the table; ``fixed`` sets fields that are not keys (the probe-drogue's
+    scale from ``transfer.geometric_scale``).  A key in the class's ``REFUSED`` map is refused with its
+    reason; the class's own ``__post_init__`` checks across keys.
     """
     if not isinstance(table, dict):
         raise where.error(f"expected a table, got {_type_name(table)}.")
