@@ -21,13 +21,21 @@ import difflib
 import math
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, TypeVar
+from pathlib import Path
+from typing import Any, Protocol, TypeVar
 
 from rpsdt_cosim.errors import RpsdtError, ScenarioError, TransferError
 from rpsdt_cosim.spatial import Pose
 
-if TYPE_CHECKING:
-    from rpsdt_cosim.scenario.schema import Where
+
+class Where(Protocol):
+    """Where a table is, for messages (:class:`rpsdt_cosim.scenario.schema.Where`)."""
+
+    file: Path
+
+    def key(self, *more: str) -> str: ...
+
+    def error(self, message: str, *more: str) -> ScenarioError: ...
 
 T = TypeVar("T")
 _META = "rpsdt_setting"

@@ -16,15 +16,12 @@ from __future__ import annotations
 import ipaddress
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
 from rpsdt_cosim.scenario.settings import SettingError, check_bounds, setting
 from rpsdt_cosim.spatial import Pose
-
-if TYPE_CHECKING:
-    from rpsdt_cosim.scenario.model import Scenario
 
 Vec3 = tuple[float, float, float]
 _COUNTS = 2**16  # the F/T sensor's 16-bit converter
@@ -257,6 +254,9 @@ class LabOptions(LabAddresses):
         return LabAddresses(self.host, self.supervisor_port, self.rsi_port, self.sensor_port, self.robot_port)
 
     @staticmethod
-    def from_scenario(sc: Scenario) -> LabOptions:
-        """The scenario's ``[transfer.lab]``, checked at load like every table."""
-        return sc.transfer.lab
+    def from_scenario(sc: Any) -> LabOptions:
+        """The ``[transfer.lab]`` of a :class:`rpsdt_cosim.scenario.Scenario`, checked at load like every table
+        (``Any``: the scenario model imports this module)."""
+        lab = sc.transfer.lab
+        assert isinstance(lab, LabOptions)
+        return lab
