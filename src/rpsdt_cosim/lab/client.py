@@ -73,7 +73,8 @@ class LabTransfer:
         self.secret = sess.secret
         mine, theirs = self.addresses, sess.addresses
         self.addresses = LabAddresses(mine.host, *(getattr(mine, f) or getattr(theirs, f) for f in
-                                                   ("supervisor_port", "rsi_port", "sensor_port", "robot_port")))
+                                                   ("supervisor_port", "rsi_port", "sensor_port", "robot_port",
+                                                    "egm_port")))
 
     def setup(self) -> None:
         """Start (or find) the processes, configure both, pin the UDP peers, then start the robot's cycle."""
@@ -89,22 +90,27 @@ class LabTransfer:
         msg = self._configure_message()
         if not o.robot_emulator:  # a real cell: no seal on RSI or the sensor stream, only the pinned addresses
             msg.pop("epoch")
-            rsi, sensor = _split_addr(o.robot_rsi_addr), _split_addr(o.sensor_addr)
-            if rsi is None or sensor is None:
-                raise TransferError("transfer.lab.robot_emulator = false needs transfer.lab.robot_rsi_addr and "
-                                    "sensor_addr ('host:port' the controller's and the sensor's datagrams come from)")
-            msg.update(rsi_peer=list(rsi), sensor_peer=list(sensor))
+            rsi, egm, sensor = (_split_addr(v) for v in (o.robot_rsi_addr, o.robot_egm_addr, o.sensor_addr))
+            if (rsi is None and egm is None) or sensor is None:
+                raise TransferError("transfer.lab.robot_emulator = false needs transfer.lab.sensor_addr and "
+                                    "robot_rsi_addr (the KUKA) and/or robot_egm_addr (the ABB): 'host:port' the "
+                                    "controllers' and the sensor's datagrams come from")
+            msg.update(rsi_peer=list(rsi) if rsi else None, egm_peer=list(egm) if egm else None,
+                       sensor_peer=list(sensor))
         reply = self.sup.request("configure", timeout_s=60.0, clock=o.clock, silence_s=self._silence_s(), **msg)
         if o.robot_emulator:
             reply_timeout_s = o.reply_timeout_s or self._default_reply_timeout(float(reply["cycle_s"]))
             self.robot = Channel.connect(a.host, a.robot_port, self.secret)
             to_rsi, to_sensor = self._udp_route([a.host, int(reply["rsi_port"])], [a.host, int(reply["sensor_port"])])
+            to_egm = self._egm_route([a.host, int(reply["egm_port"])])
             sources = self.robot.request("configure", timeout_s=60.0, rsi_addr=to_rsi, sensor_addr=to_sensor,
+                                         egm_addr=to_egm,
                                          clock=o.clock, time_scale=o.time_scale,
                                          watchdog_late_cycles=o.watchdog_late_cycles,
                                          reply_timeout_s=reply_timeout_s, start=False, **msg)
             rsi_peer, sensor_peer = self._udp_sources(sources["rsi_peer"], sources["sensor_peer"])
-            self.sup.request("pin", rsi_peer=rsi_peer, sensor_peer=sensor_peer)
+            self.sup.request("pin", rsi_peer=rsi_peer, sensor_peer=sensor_peer,
+                             egm_peer=self._egm_source(sources["egm_peer"]))
             self.robot.request("start")
 
     def _udp_route(self, rsi: list[Any], sensor: list[Any]) -> tuple[list[Any], list[Any]]:
@@ -115,6 +121,14 @@ class LabTransfer:
     def _udp_sources(self, rsi: list[Any], sensor: list[Any]) -> tuple[list[Any], list[Any]]:
         """The addresses the supervisor pins: where the robot's datagrams come from."""
         return rsi, sensor
+
+    def _egm_route(self, egm: list[Any]) -> list[Any]:
+        """Where the robot emulator sends its EGM datagrams (a test's relay overrides this and the next)."""
+        return egm
+
+    def _egm_source(self, egm: list[Any]) -> list[Any]:
+        """The address the supervisor pins for EGM."""
+        return egm
 
     def _silence_s(self) -> float:
         # The supervisor's RSI-silence fault must not fire while the robot is only waiting out a late

@@ -107,7 +107,7 @@ class LabProcesses:
         remote = ["--allow-remote"] if allow_remote else []
         self.supervisor, sup_ports = _spawn(["supervisor", "--host", a.host, "--port", str(a.supervisor_port),
                                              "--rsi-port", str(a.rsi_port), "--sensor-port", str(a.sensor_port),
-                                             *remote], detach, self.secret)
+                                             "--egm-port", str(a.egm_port), *remote], detach, self.secret)
         try:
             self.robot, robot_ports = _spawn(["robot", "--host", a.host, "--port", str(a.robot_port), *remote],
                                              detach, self.secret)
@@ -115,7 +115,8 @@ class LabProcesses:
             _terminate(self.supervisor.pid, self.supervisor)
             raise
         self.addresses = LabAddresses(a.host, int(sup_ports["port"]), int(sup_ports["rsi_port"]),
-                                      int(sup_ports["sensor_port"]), int(robot_ports["port"]))
+                                      int(sup_ports["sensor_port"]), int(robot_ports["port"]),
+                                      int(sup_ports["egm_port"]))
 
     @property
     def pids(self) -> dict[str, int]:
@@ -210,6 +211,7 @@ def read_session(path: Path) -> Session:
         pids = {role: int(procs[role]["pid"]) for role in ("supervisor", "robot")}
         identities = {role: {k: procs[role][k] for k in ("start_ticks", "cmdline")} for role in pids}
         ports = [addresses.supervisor_port, addresses.rsi_port, addresses.sensor_port, addresses.robot_port]
+        ports += [addresses.egm_port] if addresses.egm_port != 0 else []  # 0: a session from before EGM
         if not isinstance(addresses.host, str) or not all(type(p) is int and 0 < p < 65536 for p in ports):
             raise ValueError("bad host or port")
     except (KeyError, TypeError, ValueError, AttributeError) as exc:
@@ -225,6 +227,7 @@ def _serve(argv: Sequence[str]) -> int:
     parser.add_argument("--port", type=int, default=0)
     parser.add_argument("--rsi-port", type=int, default=0)
     parser.add_argument("--sensor-port", type=int, default=0)
+    parser.add_argument("--egm-port", type=int, default=0)
     parser.add_argument("--allow-remote", action="store_true")
     args = parser.parse_args(argv)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a Ctrl-C in the master's terminal is the master's
@@ -240,11 +243,11 @@ def _serve(argv: Sequence[str]) -> int:
     if args.role == "supervisor":
         from rpsdt_cosim.lab.supervisor import Supervisor
 
-        sup = Supervisor(secret, args.host, args.port, args.rsi_port, args.sensor_port)
+        sup = Supervisor(secret, args.host, args.port, args.rsi_port, args.sensor_port, args.egm_port)
         _ready(sup.ports)
         sup.serve_forever()
     else:
-        from rpsdt_cosim.lab.robot_server import ControlServer
+        from rpsdt_cosim.lab.robot_control import ControlServer
 
         srv = ControlServer(args.host, args.port, secret)
         _ready({"port": srv.port})

@@ -1,8 +1,9 @@
-"""The robot-controller emulator process: KUKA RSI over UDP, with the specimen and the F/T sensor.
+"""The robot-controller emulator process: KUKA RSI and ABB EGM over UDP, with the specimen and the F/T sensor.
 
-One thread runs the controller's cycle (``RsiLoop``): every cycle it sends the RSI datagram of the
-joints measured (to the supervisor's RSI port), waits for the reply with the same IPOC, executes the
-correction through ``RsiControllerEmulator.step`` (the in-process emulator's 120 ms dead time FIFO and
+One thread runs the controllers' cycle (``RsiLoop``): every cycle it sends each robot's datagram of the
+joints measured over that robot's channel (:mod:`channels`: RSI to the supervisor's RSI port for the
+KUKA, EGM to its EGM port for the ABB), waits for every channel's reply to the same cycle, executes the
+commands through ``RsiControllerEmulator.step`` (the in-process emulator's 120 ms dead time FIFO and
 tracking lag), loads the specimen at the pose reached and streams that cycle's F/T samples to the
 supervisor's sensor port.  The F/T sensor is a part of this loop, not a process of its own, because the
 emulated sensor needs the pose the robot reached: its samples leave as one datagram each, right after
@@ -15,16 +16,16 @@ answers ``Hold``, does not advance the clock: lab time then passes only while th
 as in the in-process emulation.  A late or missing reply executes a zero correction and counts; the
 ``watchdog_late_cycles``-th late reply in a row stops the robot (RSI off), as does ``Stop``.
 
-The control port (authenticated framed JSON, one thread per connection, at most ``MAX_CONNECTIONS``;
-one master, whose requests only change anything): configure, start, status, inject, rsi_restart,
-state, restore, shutdown.  Configured over it, the loop seals its datagrams under the session's keys
-and accepts replies only from the supervisor's RSI address and only with a valid seal.
+The control port (:mod:`robot_control`) configures the loop: it then seals its datagrams under the
+session's keys and accepts, on each channel, replies only from the supervisor's address of that channel
+and only with a valid seal.
 """
 
 from __future__ import annotations
 
 import math
 import random
+import select
 import socket
 import threading
 import time
@@ -35,7 +36,7 @@ import numpy as np
 
 from rpsdt_cosim.lab import parts as lab_parts
 from rpsdt_cosim.lab.auth import AuthError, DatagramOpener, DatagramSealer, udp_key
-from rpsdt_cosim.lab.rsi import RobotDatagram, RsiParseError, parse_reply, pose_to_kuka
+from rpsdt_cosim.lab.channels import ChannelSpec, Codec, ParseErrors, codec, layout
 from rpsdt_cosim.lab.sensor_stream import FtSample
 from rpsdt_cosim.transfer.emulated import EmulatedTransfer
 from rpsdt_cosim.transfer.sensor import FtSensorState
@@ -71,22 +72,49 @@ class SensorFaults:
     rng: random.Random = field(default_factory=random.Random)
 
 
+@dataclass
+class RobotEnd:
+    """The robot's end of one channel: its socket, the supervisor's address it answers from, its keys."""
+
+    spec: ChannelSpec
+    codec: Codec
+    sock: socket.socket
+    peer: tuple[str, int]
+    seal: DatagramSealer | None
+    opener: DatagramOpener | None
+
+
 class RsiLoop(threading.Thread):
-    """The controller's cycle (see module docstring)."""
+    """The controllers' cycle (see module docstring)."""
 
     def __init__(self, parts: EmulatedTransfer, rsi_addr: tuple[str, int], sensor_addr: tuple[str, int],
-                 options: RsiOptions, bind_host: str, keys: tuple[bytes, bytes] | None = None) -> None:
+                 options: RsiOptions, bind_host: str, keys: tuple[bytes, bytes] | None = None,
+                 egm_addr: tuple[str, int] | None = None) -> None:
         super().__init__(name="rsi-loop", daemon=True)
         secret_epoch = keys  # (secret, epoch): the UDP keys of this test
-        self.rsi_seal = DatagramSealer(udp_key(*secret_epoch, "rsi-robot")) if secret_epoch else None
-        self.rsi_open = DatagramOpener(udp_key(*secret_epoch, "rsi-pc")) if secret_epoch else None
         self.ft_seal = DatagramSealer(udp_key(*secret_epoch, "ft")) if secret_epoch else None
         self.parts, self.options = parts, options
-        # numeric, as recvfrom reports the supervisor's replies (only those are taken)
-        self.rsi_addr = (socket.gethostbyname(rsi_addr[0]), int(rsi_addr[1]))
         self.sensor_addr = sensor_addr
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # RSI
         self.sock.bind((bind_host, 0))
+        self.egm_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.egm_sock.bind((bind_host, 0))
+        self.ends: list[RobotEnd] = []
+        for spec in layout(parts):
+            to = rsi_addr if spec.protocol == "rsi" else egm_addr
+            if to is None:
+                raise ValueError(f"configure: robot '{spec.robot}' speaks {spec.protocol.upper()}, but no "
+                                 f"{spec.protocol}_addr was given")
+            sock = self.sock if spec.protocol == "rsi" else self.egm_sock
+            sock.setblocking(False)
+            # numeric, as recvfrom reports the supervisor's replies (only those are taken)
+            peer = (socket.gethostbyname(to[0]), int(to[1]))
+            self.ends.append(RobotEnd(
+                spec, codec(spec.protocol), sock, peer,
+                DatagramSealer(udp_key(*secret_epoch, f"{spec.protocol}-robot")) if secret_epoch else None,
+                DatagramOpener(udp_key(*secret_epoch, f"{spec.protocol}-pc")) if secret_epoch else None))
+        self._by_sock = {e.sock: e for e in self.ends}
+        self._stations = {r.name: r for r in parts.robots}
         self.sensor_sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sensor_sock.bind((bind_host, 0))
         self.sensor_sock.setblocking(False)
@@ -130,71 +158,84 @@ class RsiLoop(threading.Thread):
     def _cycle(self, boundary: float) -> None:
         ctrl, n = self.parts.controller, self.parts.cfg.n_joints
         q = ctrl.q_rad
-        carrier = self.parts.robots[0]
-        tcp = pose_to_kuka(carrier.model.fk(q[carrier.joints]))
         ipoc = self.ipoc
-        datagram = RobotDatagram(ipoc, tuple(math.degrees(v) for v in q), tcp, self.counters["late_total"])
-        out = datagram.encode()
-        try:
-            self.sock.sendto(self.rsi_seal.seal(out) if self.rsi_seal else out, self.rsi_addr)
-        except OSError:
-            self.counters["send_errors"] += 1
+        q_deg = tuple(math.degrees(v) for v in q)
+        for end in self.ends:
+            r = self._stations[end.spec.robot]
+            out = end.codec.feedback(ipoc, q_deg[end.spec.joints], r.model.fk(q[r.joints]),
+                                     self.counters["late_total"])
+            try:
+                end.sock.sendto(end.seal.seal(out) if end.seal else out, end.peer)
+            except OSError:
+                self.counters["send_errors"] += 1
         stepped = self.options.clock == "stepped"
         deadline = time.monotonic() + self.options.reply_timeout_s if stepped else boundary
-        correction: tuple[float, ...] | None = None
-        while correction is None and not self.quit.is_set():
+        answers: dict[str, tuple[float, ...]] = {}
+        while len(answers) < len(self.ends) and not self.quit.is_set():
             left = deadline - time.monotonic()
             if left <= 0.0:
                 break
-            self.sock.settimeout(left)
-            try:
-                data, addr = self.sock.recvfrom(8192)
-            except TimeoutError:
-                continue
-            except OSError:
-                self.counters["send_errors"] += 1
-                continue
-            if addr != self.rsi_addr:  # only the supervisor's RSI socket may answer
-                self.counters["foreign"] += 1
-                continue
-            try:
-                if self.rsi_open is not None:
-                    data = self.rsi_open.open(data)
-            except AuthError:
-                self.counters["forged"] += 1
-                continue
-            try:
-                reply = parse_reply(data, n)
-            except RsiParseError:
-                self.counters["malformed"] += 1
-                continue
-            if reply.ipoc != ipoc:
-                self.counters["stale"] += 1  # a late answer to an earlier cycle: already counted late
-                continue
-            if reply.stop:
-                self.safe_stop(f"stop requested by the supervisor at IPOC {ipoc}")
-                return
-            if reply.hold and stepped:
-                # The supervisor is idle: no clock while it keeps promising the answer (HOLD_TIMEOUT_S).
-                deadline = time.monotonic() + HOLD_TIMEOUT_S
-                continue
-            correction = reply.corrections_deg
+            for sock in select.select(list(self._by_sock), [], [], left)[0]:
+                verdict = self._answer(self._by_sock[sock], ipoc, stepped)
+                if verdict == "stop":
+                    return
+                if verdict == "hold":
+                    # The supervisor is idle: no clock while it keeps promising the answer (HOLD_TIMEOUT_S).
+                    deadline = time.monotonic() + HOLD_TIMEOUT_S
+                elif isinstance(verdict, tuple):
+                    answers[verdict[0]] = verdict[1]
         if self.quit.is_set():
             return
-        if correction is None:
+        if len(answers) < len(self.ends):
             self.counters["late_total"] += 1
             self.counters["late_in_row"] += 1
             if self.counters["late_in_row"] >= self.options.watchdog_late_cycles:
                 self.safe_stop(f"RSI watchdog: {self.counters['late_in_row']} late replies in a row at IPOC {ipoc} "
                                f"(limit {self.options.watchdog_late_cycles})")
                 return
-            correction = (0.0,) * n  # a missing correction moves nothing
         else:
             self.counters["late_in_row"] = 0
-        h = self.parts.cfg.cycle_s
-        q_new = ctrl.step([math.radians(c) / h for c in correction])
+        v = [0.0] * n  # a missing answer moves that robot by nothing
+        for end in self.ends:
+            if end.spec.protocol in answers:
+                v[end.spec.joints] = answers[end.spec.protocol]
+        q_new = ctrl.step(v)
         self.counters["cycles"] += 1
         self._stream_samples(q_new)
+
+    def _answer(self, end: RobotEnd, ipoc: int, stepped: bool) -> str | tuple[str, tuple[float, ...]] | None:
+        """Read one datagram on ``end``: 'stop', 'hold', (protocol, command) or None (not an answer)."""
+        try:
+            data, addr = end.sock.recvfrom(8192)
+        except (BlockingIOError, InterruptedError):
+            return None
+        except OSError:
+            self.counters["send_errors"] += 1
+            return None
+        if addr != end.peer:  # only the supervisor's socket of this channel may answer
+            self.counters["foreign"] += 1
+            return None
+        try:
+            if end.opener is not None:
+                data = end.opener.open(data)
+        except AuthError:
+            self.counters["forged"] += 1
+            return None
+        spec = end.spec
+        try:
+            a = end.codec.read_answer(data, spec.joints.stop - spec.joints.start, self.parts.cfg.cycle_s)
+        except ParseErrors:
+            self.counters["malformed"] += 1
+            return None
+        if a.ipoc != ipoc:
+            self.counters["stale"] += 1  # a late answer to an earlier cycle: already counted late
+            return None
+        if a.stop:
+            self.safe_stop(f"stop requested by the supervisor at IPOC {ipoc}")
+            return "stop"
+        if a.hold and stepped:
+            return "hold"
+        return spec.protocol, a.v_rad_s
 
     def _stream_samples(self, q: np.ndarray) -> None:
         parts, h = self.parts, self.parts.cfg.cycle_s
@@ -251,11 +292,13 @@ class RsiLoop(threading.Thread):
         return {"active": self.active, "stop_reason": self.stop_reason, "stop_ipoc": self.stop_ipoc,
                 "ipoc": self.ipoc, "q_deg": np.degrees(self.parts.controller.q_rad).tolist(),
                 "v_rad_s": self.parts.controller.v_rad_s.tolist(), "sensor_seq": self.seq,
-                "rsi_port": self.sock.getsockname()[1], "sources": self.sources(), **self.counters}
+                "rsi_port": self.sock.getsockname()[1], "egm_port": self.egm_sock.getsockname()[1],
+                "channels": [e.spec.protocol for e in self.ends], "sources": self.sources(), **self.counters}
 
     def sources(self) -> dict[str, list[Any]]:
         """The addresses this loop's datagrams come from, for the supervisor to pin."""
-        return {"rsi_peer": list(self.sock.getsockname()), "sensor_peer": list(self.sensor_sock.getsockname())}
+        return {"rsi_peer": list(self.sock.getsockname()), "egm_peer": list(self.egm_sock.getsockname()),
+                "sensor_peer": list(self.sensor_sock.getsockname())}
 
     def restart(self) -> None:
         """RSI on again after a stop (an operator's decision on a real cell)."""
@@ -282,6 +325,7 @@ class RsiLoop(threading.Thread):
         if self.ident is not None:  # started
             self.join(timeout=2.0)
         self.sock.close()
+        self.egm_sock.close()
         self.sensor_sock.close()
 
 
@@ -299,148 +343,10 @@ def start_loop(msg: dict[str, Any], bind_host: str, secret: bytes | None = None,
     opts = RsiOptions(str(msg.get("clock", "stepped")), float(msg.get("time_scale", 1.0)),
                       int(msg.get("watchdog_late_cycles", 5)), float(msg.get("reply_timeout_s", parts.cfg.cycle_s)))
     keys = (secret, bytes.fromhex(str(msg["epoch"]))) if secret is not None else None
+    egm = msg.get("egm_addr")
     loop = RsiLoop(parts, (str(msg["rsi_addr"][0]), int(msg["rsi_addr"][1])),
-                   (str(msg["sensor_addr"][0]), int(msg["sensor_addr"][1])), opts, bind_host, keys)
+                   (str(msg["sensor_addr"][0]), int(msg["sensor_addr"][1])), opts, bind_host, keys,
+                   (str(egm[0]), int(egm[1])) if egm is not None else None)
     if start:
         loop.start()
     return loop
-
-
-class ControlServer:
-    """The emulator's control port: authenticated framed JSON requests, a bounded thread per connection."""
-
-    def __init__(self, host: str, port: int, secret: bytes) -> None:
-        self.host, self._secret = host, secret
-        self.listener = socket.create_server((host, port))
-        self.loop: RsiLoop | None = None
-        self.done = threading.Event()
-        self._slots = threading.BoundedSemaphore(MAX_CONNECTIONS)
-        self._lock = threading.Lock()  # one request at a time, whichever connection it came on
-        self.master: socket.socket | None = None
-        self.refused = {"connections": 0, "auth": 0, "frames": 0, "takeover": 0, "not_master": 0}
-
-    @property
-    def port(self) -> int:
-        return int(self.listener.getsockname()[1])
-
-    def serve_forever(self) -> None:
-        """Accept connections until ``shutdown``; then stop the cycle and close everything."""
-        self.listener.settimeout(0.1)
-        while not self.done.is_set():
-            try:
-                conn, _ = self.listener.accept()
-            except TimeoutError:
-                continue
-            except OSError:
-                self.refused["connections"] += 1
-                continue
-            if not self._slots.acquire(blocking=False):
-                self.refused["connections"] += 1
-                conn.close()
-                continue
-            threading.Thread(target=self._serve, args=(conn,), daemon=True).start()
-        if self.loop is not None:
-            self.loop.close()
-        self.listener.close()
-
-    def _serve(self, conn: socket.socket) -> None:
-        try:
-            with conn:
-                self._converse(conn)
-        finally:
-            with self._lock:
-                if self.master is conn:
-                    self.master = None
-            self._slots.release()
-
-    def _converse(self, conn: socket.socket) -> None:
-        from rpsdt_cosim.lab.framing import FrameDecoder, FrameEncoder, FramingError, ServerHandshake
-
-        decoder, hs = FrameDecoder(), ServerHandshake(self._secret, "robot")
-        tx: FrameEncoder | None = None
-        role = "pending"
-        deadline = time.monotonic() + HANDSHAKE_TIMEOUT_S
-        try:
-            conn.sendall(hs.challenge())
-            while not self.done.is_set():
-                conn.settimeout(max(deadline - time.monotonic(), 0.01) if tx is None else 0.5)
-                try:
-                    data = conn.recv(65536)
-                except TimeoutError:
-                    if tx is None:
-                        self.refused["auth"] += 1  # too slow to authenticate: holds a slot no longer
-                        return
-                    continue
-                if not data:
-                    return
-                decoder.push(data)
-                while (msg := decoder.next()) is not None:
-                    if tx is None:
-                        role, c2s, s2c = hs.verify(msg)
-                        decoder.set_key(c2s)
-                        tx = FrameEncoder(s2c)
-                        with self._lock:
-                            if role == "master" and self.master is not None:
-                                self.refused["takeover"] += 1
-                                conn.sendall(tx.frame("refused", message="another master is connected"))
-                                return
-                            if role == "master":
-                                self.master = conn
-                        conn.sendall(tx.frame("welcome", role=role))
-                        continue
-                    kind, payload = self._answer(msg, role == "master")
-                    conn.sendall(tx.frame(kind, **payload))
-        except FramingError:  # a bad handshake or frame closes the connection, nothing else
-            self.refused["auth" if tx is None else "frames"] += 1
-        except OSError:
-            return
-
-    def _answer(self, msg: dict[str, Any], is_master: bool) -> tuple[str, dict[str, Any]]:
-        if not is_master and msg["type"] not in OBSERVER_REQUESTS:
-            self.refused["not_master"] += 1
-            return "error", {"re": msg["seq"], "kind": "not_master",
-                             "message": f"'{str(msg['type'])[:20]}' is the master's; this link is an observer"}
-        try:
-            with self._lock:
-                kind, payload = self._handle(msg)
-        except Exception as exc:  # a bad request never takes the emulator down
-            kind, payload = "error", {"message": f"{type(exc).__name__}: {str(exc)[:300]}"}
-        return kind, {"re": msg["seq"], **payload}
-
-    def _handle(self, msg: dict[str, Any]) -> tuple[str, dict[str, Any]]:
-        kind = msg["type"]
-        if kind == "hello":
-            return "hello", {"role": "robot", "configured": self.loop is not None}
-        if kind == "configure":
-            if self.loop is not None:
-                self.loop.close()
-                self.loop = None
-            self.loop = start_loop(msg, self.host, self._secret, start=bool(msg.get("start", True)))
-            return "configured", {**lab_parts.summary(self.loop.parts), **self.loop.sources()}
-        if kind == "shutdown":
-            self.done.set()
-            return "bye", {}
-        loop = self.loop
-        if loop is None:
-            raise RuntimeError(f"'{kind}' before 'configure'")
-        if kind == "start":
-            if not loop.is_alive() and not loop.quit.is_set():
-                loop.start()
-            return "started", {}
-        if kind == "status":
-            return "status", {**loop.status(), "refused": dict(self.refused),
-                              "threads": threading.active_count()}
-        if kind == "inject":
-            f = loop.faults
-            f.loss, f.reorder = float(msg.get("sensor_loss", f.loss)), float(msg.get("sensor_reorder", f.reorder))
-            f.rng.seed(int(msg.get("seed", 0)))
-            return "injected", {}
-        if kind == "rsi_restart":
-            loop.restart()
-            return "restarted", {}
-        if kind == "state":
-            return "state", {"state": loop.state()}
-        if kind == "restore":
-            loop.restore(msg["state"])
-            return "restored", {}
-        raise RuntimeError(f"unknown request '{kind}'")

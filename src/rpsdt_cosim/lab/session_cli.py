@@ -23,8 +23,9 @@ from rpsdt_cosim.lab.processes import (
 from rpsdt_cosim.scenario import load_scenario
 
 #: Ports of a ``lab up`` session unless the scenario's ``[transfer.lab]`` names others (49152: KUKA's
-#: usual RSI port).  A scenario that uses the session sets ``transfer.lab.autostart = false`` and these.
-SESSION_DEFAULTS = LabAddresses("127.0.0.1", 30200, 49152, 30300, 30201)
+#: usual RSI port; 6510: the port ABB's EGM examples give the sensor).  A scenario that uses the session
+#: sets ``transfer.lab.autostart = false`` and these.
+SESSION_DEFAULTS = LabAddresses("127.0.0.1", 30200, 49152, 30300, 30201, 6510)
 
 
 def lab_cli(action: str, session: Path, scenario: Path | None, overrides: Sequence[str]) -> int:
@@ -35,7 +36,8 @@ def lab_cli(action: str, session: Path, scenario: Path | None, overrides: Sequen
             opts = LabOptions.from_scenario(load_scenario(scenario, overrides))
             d, allow_remote = SESSION_DEFAULTS, opts.allow_remote
             addresses = LabAddresses(opts.host, opts.supervisor_port or d.supervisor_port, opts.rsi_port or d.rsi_port,
-                                     opts.sensor_port or d.sensor_port, opts.robot_port or d.robot_port)
+                                     opts.sensor_port or d.sensor_port, opts.robot_port or d.robot_port,
+                                     opts.egm_port or d.egm_port)
         if not (is_loopback(addresses.host) or allow_remote):
             raise TransferError(f"lab up: host {addresses.host} is not loopback; set transfer.lab.allow_remote = "
                                 "true to listen on it (every link is authenticated with the session's secret)")
@@ -46,7 +48,8 @@ def lab_cli(action: str, session: Path, scenario: Path | None, overrides: Sequen
             procs.stop()
             raise
         a = procs.addresses
-        print(f"lab up: supervisor {a.host}:{a.supervisor_port} (RSI udp {a.rsi_port}, sensor udp {a.sensor_port}), "
+        print(f"lab up: supervisor {a.host}:{a.supervisor_port} (RSI udp {a.rsi_port}, EGM udp {a.egm_port}, "
+              f"sensor udp {a.sensor_port}), "
               f"robot emulator control {a.host}:{a.robot_port}; pids {procs.pids}; session {session} (mode 0600, "
               "holds the session secret)")
         return 0

@@ -1,18 +1,19 @@
 """The supervisory process: SSLC and joint-space command generator in one soft-real-time loop.
 
-One thread, one ``selectors`` loop over three sockets, all bound to the configured host (127.0.0.1 by
+One thread, one ``selectors`` loop over four sockets, all bound to the configured host (127.0.0.1 by
 default):
 
 * the master's TCP port (authenticated framed JSON, :mod:`framing`, one master at a time, :mod:`links`):
   ``configure``, ``pin``, ``trial``, ``end_contact_phase``, ``resume``, ``status``, ``sslc_reset``,
   ``inject``, ``state``, ``restore``, ``shutdown``;
-* the RSI port (UDP): a robot datagram each controller cycle, answered at once with the cycle's
-  correction and the echoed IPOC (:mod:`rsi`);
+* the RSI port (UDP, the KUKA) and the EGM port (UDP, the ABB): one robot datagram per robot each
+  controller cycle; once every robot's datagram of the cycle is in, each is answered with its robot's
+  share of the cycle's command and the echoed time stamp (:mod:`channels`, :mod:`rsi`, :mod:`egm`);
 * the sensor port (UDP): F/T samples as they come (:mod:`sensor_stream`), each checked by the SSLC the
   moment it is read; a violation puts ``Stop`` into the reply to the very cycle the sample belongs to,
   before the robot runs another cycle.
 
-Both UDP peers are pinned to the addresses the master names (``pin``, or ``configure`` for a real
+The UDP peers are pinned to the addresses the master names (``pin``, or ``configure`` for a real
 cell); with the emulator every datagram is also sealed under the session's keys (:mod:`auth`).  A
 datagram from elsewhere, with a bad seal or a replayed counter is counted and dropped.
 
@@ -23,7 +24,6 @@ it when the motion under way is done), so a pseudostep is never run twice nor lo
 
 from __future__ import annotations
 
-import math
 import selectors
 import socket
 import time
@@ -34,10 +34,10 @@ import numpy as np
 from rpsdt_cosim.errors import TransferError
 from rpsdt_cosim.lab import parts as lab_parts
 from rpsdt_cosim.lab.auth import AuthError, DatagramOpener, DatagramSealer, udp_key
+from rpsdt_cosim.lab.channels import ChannelSpec, Codec, CycleAssembler, CycleFrame, ParseErrors, codec, layout
 from rpsdt_cosim.lab.commands import Job, Motion, MotionOutcome, PseudostepState
 from rpsdt_cosim.lab.framing import Message
 from rpsdt_cosim.lab.links import Links, Peer
-from rpsdt_cosim.lab.rsi import RobotDatagram, RsiParseError, SensorReply, parse_robot
 from rpsdt_cosim.lab.sensor_stream import SampleDecodeError, SampleTracker, decode_sample
 from rpsdt_cosim.spatial import Pose, Wrench
 from rpsdt_cosim.transfer.emulated import EmulatedTransfer
@@ -50,16 +50,19 @@ class Supervisor:
     """The loop of the supervisory process (see module docstring)."""
 
     def __init__(self, secret: bytes, host: str = "127.0.0.1", port: int = 0, rsi_port: int = 0,
-                 sensor_port: int = 0) -> None:
+                 sensor_port: int = 0, egm_port: int = 0) -> None:
         self.host, self._secret = host, secret
         self.listener = socket.create_server((host, port))
         self.rsi = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.rsi.bind((host, rsi_port))
+        self.egm = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.egm.bind((host, egm_port))
+        self.udp = {"rsi": self.rsi, "egm": self.egm}
         self.sensor = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sensor.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 21)
         self.sensor.bind((host, sensor_port))
         self.sel = selectors.DefaultSelector()
-        for sock in (self.listener, self.rsi, self.sensor):
+        for sock in (self.listener, self.rsi, self.egm, self.sensor):
             sock.setblocking(False)
             self.sel.register(sock, selectors.EVENT_READ, None)
         self.current: Peer | None = None  # the peer whose request is being answered
@@ -68,12 +71,15 @@ class Supervisor:
         self.ps: PseudostepState | None = None
         self.clock = "stepped"
         self.silence_s = 0.5
-        self.robot_addr: tuple[str, int] | None = None
+        self.specs: list[ChannelSpec] = []
+        self.codecs: dict[str, Codec] = {}
+        self.assembler = CycleAssembler([], 0)
+        self.peers: dict[str, tuple[str, int] | None] = {}  # per channel: the pinned robot address
         self.sensor_addr: tuple[str, int] | None = None
-        self.rsi_open: DatagramOpener | None = None
-        self.rsi_seal: DatagramSealer | None = None
+        self.openers: dict[str, DatagramOpener | None] = {}
+        self.sealers: dict[str, DatagramSealer | None] = {}
         self.ft_open: DatagramOpener | None = None
-        self.held: RobotDatagram | None = None
+        self.held: CycleFrame | None = None
         self.last_hold = 0.0
         self.last_rsi = time.monotonic()
         self.job: Job | None = None
@@ -85,16 +91,18 @@ class Supervisor:
         self.undelivered: set[int] = set()
         self.tracker = SampleTracker()
         self.stats: dict[str, Any] = {"rsi_received": 0, "rsi_malformed": 0, "rsi_foreign": 0, "rsi_forged": 0,
-                                      "robot_late": 0, "sensor_foreign": 0, "sensor_forged": 0, "link_drops": 0,
+                                      "egm_received": 0, "egm_malformed": 0, "egm_foreign": 0, "egm_forged": 0,
+                                      "cycles_dropped": 0, "robot_late": 0, "sensor_foreign": 0, "sensor_forged": 0,
+                                      "link_drops": 0,
                                       "stop_sample_seq": -1, "stop_ipoc": -1}
         self.links = Links(self.listener, self.sel, secret, self.stats)
         self.faults: dict[str, Any] = {"reply_delay_s": 0.0, "delay_cycles": 0, "drop_link_after_trials": 0}
-        self.delayed: list[tuple[float, bytes, tuple[str, int]]] = []
+        self.delayed: list[tuple[float, bytes, tuple[str, int], socket.socket]] = []
 
     @property
     def ports(self) -> dict[str, int]:
         return {"port": self.listener.getsockname()[1], "rsi_port": self.rsi.getsockname()[1],
-                "sensor_port": self.sensor.getsockname()[1]}
+                "sensor_port": self.sensor.getsockname()[1], "egm_port": self.egm.getsockname()[1]}
 
     # -- the loop ---------------------------------------------------------------------------------------
     def serve_forever(self) -> None:
@@ -111,7 +119,9 @@ class Supervisor:
                     if events & selectors.EVENT_READ:
                         self._on_peer(key.data)
                 elif sock is self.rsi:
-                    self._on_rsi()
+                    self._on_udp("rsi")
+                elif sock is self.egm:
+                    self._on_udp("egm")
                 elif sock is self.sensor:
                     self._drain_sensor()
                 elif sock is self.listener:
@@ -121,7 +131,7 @@ class Supervisor:
 
     def close(self) -> None:
         self.links.close()
-        for sock in (self.rsi, self.sensor):
+        for sock in (self.rsi, self.egm, self.sensor):
             sock.close()
         self.sel.close()
 
@@ -131,9 +141,9 @@ class Supervisor:
         due = [d for d in self.delayed if d[0] <= now]
         for d in due:
             self.delayed.remove(d)
-            self.rsi.sendto(d[1], d[2])
-        if self.held is not None and self.robot_addr and now - self.last_hold > HOLD_REFRESH_S:
-            self._send_reply(SensorReply(self.held.ipoc, self._zeros(), hold=True), delayable=False)
+            d[3].sendto(d[1], d[2])
+        if self.held is not None and self._pinned() and now - self.last_hold > HOLD_REFRESH_S:
+            self._reply(self.held, self._zeros(), hold=True, delayable=False)
         if self.job is not None and now - self.last_rsi > self.silence_s and self.ps is not None:
             message = (f"RSI link lost: no datagram from the robot for {now - self.last_rsi:.2f} s (watchdog stop "
                        "or controller down); the robot is stopped, the SSLC is in FAULT")
@@ -145,49 +155,70 @@ class Supervisor:
         assert self.parts is not None
         return (0.0,) * self.parts.cfg.n_joints
 
-    def _send_reply(self, reply: SensorReply, delayable: bool = True) -> None:
-        assert self.robot_addr is not None
-        data = reply.encode()
-        if self.rsi_seal is not None:
-            data = self.rsi_seal.seal(data)
-        if reply.hold:
-            self.last_hold = time.monotonic()
-        f = self.faults
-        if delayable and f["delay_cycles"] > 0:
-            f["delay_cycles"] -= 1
-            self.delayed.append((time.monotonic() + f["reply_delay_s"], data, self.robot_addr))
-            return
-        self.rsi.sendto(data, self.robot_addr)
+    def _pinned(self) -> bool:
+        return bool(self.specs) and all(self.peers.get(c.protocol) for c in self.specs)
 
-    # -- RSI --------------------------------------------------------------------------------------------
-    def _on_rsi(self) -> None:
+    def _reply(self, frame: CycleFrame, v_rad_s: tuple[float, ...], stop: bool = False, hold: bool = False,
+               delayable: bool = True) -> None:
+        """Answer the cycle on every channel: each robot its joints' share of the command."""
+        assert self.parts is not None
+        h = self.parts.cfg.cycle_s
+        f = self.faults
+        delay = delayable and f["delay_cycles"] > 0
+        if delay:
+            f["delay_cycles"] -= 1
+        if hold:
+            self.last_hold = time.monotonic()
+        for c in self.specs:
+            addr = self.peers.get(c.protocol)
+            if addr is None:
+                continue
+            data = self.codecs[c.protocol].answer(frame.ipoc, frame.axes_deg[c.joints], v_rad_s[c.joints], h, stop,
+                                                  hold)
+            sealer = self.sealers.get(c.protocol)
+            if sealer is not None:
+                data = sealer.seal(data)
+            if delay:
+                self.delayed.append((time.monotonic() + f["reply_delay_s"], data, addr, self.udp[c.protocol]))
+            else:
+                self.udp[c.protocol].sendto(data, addr)
+
+    # -- RSI and EGM ------------------------------------------------------------------------------------
+    def _on_udp(self, protocol: str) -> None:
+        sock, st = self.udp[protocol], self.stats
         while True:
             try:
-                data, addr = self.rsi.recvfrom(8192)
+                data, addr = sock.recvfrom(8192)
             except (BlockingIOError, InterruptedError):
                 return
-            if self.parts is None or addr != self.robot_addr:  # not configured and pinned, or not the robot
-                self.stats["rsi_foreign"] += 1
+            if self.parts is None or addr != self.peers.get(protocol):  # not configured and pinned, or not the robot
+                st[f"{protocol}_foreign"] += 1
                 continue
             try:
-                if self.rsi_open is not None:
-                    data = self.rsi_open.open(data)
+                opener = self.openers.get(protocol)
+                if opener is not None:
+                    data = opener.open(data)
             except AuthError:
-                self.stats["rsi_forged"] += 1
+                st[f"{protocol}_forged"] += 1
                 continue
+            spec = next(c for c in self.specs if c.protocol == protocol)
             try:
-                dg = parse_robot(data, self.parts.cfg.n_joints)
-            except RsiParseError:
-                self.stats["rsi_malformed"] += 1
+                fb = self.codecs[protocol].read_feedback(data, spec.joints.stop - spec.joints.start)
+            except ParseErrors:
+                st[f"{protocol}_malformed"] += 1
                 continue
-            self.stats["rsi_received"] += 1
-            self.stats["robot_late"] = dg.delay
+            st[f"{protocol}_received"] += 1
             self.last_rsi = time.monotonic()
+            frame = self.assembler.add(protocol, fb)
+            st["cycles_dropped"] = self.assembler.dropped
+            if frame is None:
+                continue
+            st["robot_late"] = frame.delay
             self._drain_sensor()  # the samples of the cycle this datagram closes are in by now
-            self._tick(dg)
+            self._tick(frame)
 
-    def _tick(self, dg: RobotDatagram) -> None:
-        """Answer one robot datagram: advance the motion and the job, send the correction."""
+    def _tick(self, dg: CycleFrame) -> None:
+        """Answer one robot cycle: advance the motion and the job, send the command."""
         assert self.parts is not None and self.ps is not None
         h, cycle_ms = self.parts.cfg.cycle_s, round(self.parts.cfg.cycle_s * 1e3)
         robot_cycle = dg.ipoc // cycle_ms
@@ -195,7 +226,7 @@ class Supervisor:
         self.ps.q_meas = q
         self.held = None
         if self.stop_message:
-            self._send_reply(SensorReply(dg.ipoc, self._zeros(), stop=True), delayable=False)
+            self._reply(dg, self._zeros(), stop=True, delayable=False)
             self.stats["stop_ipoc"] = dg.ipoc
             self._complete_motion(robot_cycle, q)
             return
@@ -215,12 +246,11 @@ class Supervisor:
         if m is None:
             if self.clock == "stepped":
                 self.held = dg
-                self._send_reply(SensorReply(dg.ipoc, self._zeros(), hold=True), delayable=False)
+                self._reply(dg, self._zeros(), hold=True, delayable=False)
             else:
-                self._send_reply(SensorReply(dg.ipoc, self._zeros()))
+                self._reply(dg, self._zeros())
             return
-        v = m.command(q)
-        self._send_reply(SensorReply(dg.ipoc, tuple(math.degrees(u * h) for u in v)))
+        self._reply(dg, tuple(m.command(q)))
 
     def _complete_motion(self, robot_cycle: int, q: np.ndarray) -> None:
         m = self.motion
@@ -340,17 +370,26 @@ class Supervisor:
     def configure(self, parts: EmulatedTransfer, clock: str, silence_s: float, epoch: bytes | None) -> None:
         """A new test: its parts and clock, and (``epoch``) the UDP keys; the peers are pinned next."""
         self.parts, self.ps, self.clock, self.silence_s = parts, PseudostepState(parts), clock, silence_s
-        self.robot_addr = self.sensor_addr = None
+        self.specs = layout(parts)
+        self.codecs = {c.protocol: codec(c.protocol) for c in self.specs}
+        self.assembler = CycleAssembler(self.specs, parts.cfg.n_joints)
+        self.peers, self.sensor_addr = {}, None
         self.held, self.stop_message = None, ""
         self.tracker = SampleTracker()
         sec = self._secret
-        self.rsi_open = DatagramOpener(udp_key(sec, epoch, "rsi-robot")) if epoch is not None else None
-        self.rsi_seal = DatagramSealer(udp_key(sec, epoch, "rsi-pc")) if epoch is not None else None
+        self.openers = {c.protocol: DatagramOpener(udp_key(sec, epoch, f"{c.protocol}-robot")) if epoch else None
+                        for c in self.specs}
+        self.sealers = {c.protocol: DatagramSealer(udp_key(sec, epoch, f"{c.protocol}-pc")) if epoch else None
+                        for c in self.specs}
         self.ft_open = DatagramOpener(udp_key(sec, epoch, "ft")) if epoch is not None else None
 
-    def pin(self, robot: tuple[str, int], sensor: tuple[str, int]) -> None:
-        """Accept RSI datagrams from ``robot`` and F/T samples from ``sensor`` only."""
-        self.robot_addr, self.sensor_addr = robot, sensor
+    def pin(self, robot: tuple[str, int] | None, sensor: tuple[str, int], egm: tuple[str, int] | None = None) -> None:
+        """Accept RSI datagrams from ``robot``, EGM ones from ``egm`` and F/T samples from ``sensor`` only."""
+        self.peers = {"rsi": robot, "egm": egm}
+        self.sensor_addr = sensor
+        missing = [c.protocol.upper() for c in self.specs if self.peers.get(c.protocol) is None]
+        if missing:
+            raise ValueError(f"pin: no address for the {', '.join(missing)} channel this scenario's robots need")
 
     def status(self) -> dict[str, Any]:
         ps = self.ps

@@ -26,12 +26,12 @@ def handle(sup: Supervisor, msg: Message) -> None:
         parts = lab_parts.build_parts_checked(msg)
         epoch = bytes.fromhex(str(msg["epoch"])) if msg.get("epoch") is not None else None
         sup.configure(parts, str(msg.get("clock", "stepped")), float(msg.get("silence_s", 0.5)), epoch)
-        if msg.get("rsi_peer") is not None:  # a real cell: its controller's and sensor's addresses
-            sup.pin(_addr(msg["rsi_peer"]), _addr(msg["sensor_peer"]))
+        if msg.get("sensor_peer") is not None:  # a real cell: its controllers' and sensor's addresses
+            _pin(sup, msg)
         sup._send("configured", re=re, **lab_parts.summary(parts), **sup.ports)
         return
     if kind == "pin":
-        sup.pin(_addr(msg["rsi_peer"]), _addr(msg["sensor_peer"]))
+        _pin(sup, msg)
         sup._send("pinned", re=re)
         return
     if kind == "status":
@@ -97,6 +97,12 @@ def _start(sup: Supervisor, msg: Message) -> None:
     if drops > 0:  # fault injection: the master link breaks right after a trial was accepted
         sup.faults["drop_link_after_trials"] = drops - 1
         sup._drop_link()
+
+
+def _pin(sup: Supervisor, msg: Message) -> None:
+    rsi, egm = msg.get("rsi_peer"), msg.get("egm_peer")
+    sup.pin(_addr(rsi) if rsi is not None else None, _addr(msg["sensor_peer"]),
+            _addr(egm) if egm is not None else None)
 
 
 def _addr(value: object) -> tuple[str, int]:

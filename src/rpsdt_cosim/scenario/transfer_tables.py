@@ -217,6 +217,7 @@ class LabAddresses:
     rsi_port: int = setting(0, min=0, max=65535, doc="supervisor's RSI UDP port (0: any free one)")
     sensor_port: int = setting(0, min=0, max=65535, doc="supervisor's F/T UDP port (0: any free one)")
     robot_port: int = setting(0, min=0, max=65535, doc="robot emulator's TCP port (0: any free one)")
+    egm_port: int = setting(0, min=0, max=65535, doc="supervisor's ABB EGM UDP port (0: any free one)")
 
 
 @dataclass(frozen=True)
@@ -236,6 +237,7 @@ class LabOptions(LabAddresses):
     session: str = setting(".rpsdt-lab.json", doc="autostart = false: the 'lab up' session file (secret, ports)")
     allow_remote: bool = setting(False, doc="listen on a host that is not loopback")
     robot_rsi_addr: str = setting("", doc="robot_emulator = false: 'host:port' the RSI datagrams come from")
+    robot_egm_addr: str = setting("", doc="robot_emulator = false: 'host:port' the ABB's EGM datagrams come from")
     sensor_addr: str = setting("", doc="robot_emulator = false: 'host:port' the F/T datagrams come from")
 
     def __post_init__(self) -> None:
@@ -244,14 +246,15 @@ class LabOptions(LabAddresses):
             raise SettingError("host", f"{self.host!r} is not a loopback address: the lab's ports would be reachable "
                                "from the network. Set allow_remote = true if that is meant (the links are "
                                "authenticated with the session's secret either way).")
-        for key in ("robot_rsi_addr", "sensor_addr"):
+        for key in ("robot_rsi_addr", "robot_egm_addr", "sensor_addr"):
             host, sep, port = getattr(self, key).rpartition(":")
             if getattr(self, key) and not (sep and host and port.isdigit() and 0 < int(port) < 65536):
                 raise SettingError(key, f"expected 'host:port', got {getattr(self, key)!r}.")
 
     @property
     def addresses(self) -> LabAddresses:
-        return LabAddresses(self.host, self.supervisor_port, self.rsi_port, self.sensor_port, self.robot_port)
+        return LabAddresses(self.host, self.supervisor_port, self.rsi_port, self.sensor_port, self.robot_port,
+                            self.egm_port)
 
     @staticmethod
     def from_scenario(sc: Any) -> LabOptions:
