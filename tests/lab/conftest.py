@@ -20,6 +20,8 @@ from rpsdt_cosim.transfer.protocol import DaqReading, TrialDemand
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "scenarios" / "droptest.toml"
+#: Two robots: the KUKA on RSI, the ABB on EGM.
+AAR_SCENARIO = ROOT / "scenarios" / "aar_12oclock.toml"
 #: Plate heights above the ball's base plate (m): the ball (0.067 m) squeezed by 1, 3 and 5 mm.
 HEIGHTS_M = (0.066, 0.064, 0.062)
 
@@ -50,9 +52,9 @@ def make_lab() -> Iterator[MakeLab]:
     """``make_lab(*overrides)``: a set-up LabTransfer on the drop test; closed (processes stopped) after."""
     made: list[LabTransfer] = []
 
-    def make(*overrides: str) -> LabTransfer:
-        sc = load_scenario(SCENARIO, ["transfer.kind=lab", *overrides])
-        lab = build_transfer(sc)
+    def make(*overrides: str, scenario: Path = SCENARIO, cls: type[LabTransfer] = LabTransfer) -> LabTransfer:
+        sc = load_scenario(scenario, ["transfer.kind=lab", *overrides])
+        lab = build_transfer(sc) if cls is LabTransfer else cls(sc)
         assert isinstance(lab, LabTransfer)
         made.append(lab)
         lab.setup()
@@ -63,10 +65,10 @@ def make_lab() -> Iterator[MakeLab]:
         lab.close()
 
 
-def emulated(*overrides: str) -> EmulatedTransfer:
+def emulated(*overrides: str, scenario: Path = SCENARIO) -> EmulatedTransfer:
     """The same scenario's in-process emulation, set up."""
     # The ideal robot: lab mode's robot server does not emulate the error budget (transfer/factory.py).
-    tr = build_transfer(load_scenario(SCENARIO, ["transfer.kind=emulated", "transfer.errors.enabled=false",
+    tr = build_transfer(load_scenario(scenario, ["transfer.kind=emulated", "transfer.errors.enabled=false",
                                                  *overrides]))
     assert isinstance(tr, EmulatedTransfer)
     tr.setup()

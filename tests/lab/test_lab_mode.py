@@ -112,10 +112,12 @@ def test_junk_on_the_supervisor_ports_is_counted_and_dropped(make_lab: MakeLab) 
         for data in (b"<Rob><RIst", b'<!DOCTYPE r [<!ENTITY x "y">]><Rob>&x;</Rob>', b"z" * 9000):
             junk.sendto(data, ("127.0.0.1", st["rsi_port"]))
         junk.sendto(b"FT" + b"\x00" * 10, ("127.0.0.1", st["sensor_port"]))
+        junk.sendto(b"\x0a\x02\x10\x00", ("127.0.0.1", st["egm_port"]))  # no ABB here: nobody is pinned
         _assert_same(run_trials(lab), ref)
     st = lab.status()["supervisor"]
     # Not from the pinned robot and sensor addresses: refused before any parsing.
     assert st["rsi_foreign"] == 3 and st["sensor_foreign"] == 1 and st["rsi_malformed"] == 0
+    assert st["egm_foreign"] == 1 and st["egm_received"] == 0
 
 
 @pytest.mark.wallclock

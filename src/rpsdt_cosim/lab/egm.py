@@ -107,6 +107,8 @@ def _decode(data: bytes, cls: Any, what: str, mtype: int) -> Any:
         msg.ParseFromString(data)
     except Exception as exc:  # DecodeError, or anything the runtime raises on bytes it cannot read
         raise EgmParseError(f"datagram is not an {what} message: {type(exc).__name__}") from None
+    if not msg.IsInitialized():  # the runtime may parse a message that lacks a required field
+        raise EgmParseError(f"datagram is not an {what} message: required fields missing")
     if not msg.HasField("header") or not msg.header.HasField("tm"):
         raise EgmParseError(f"{what} without a header time stamp")
     if msg.header.mtype != mtype:
