@@ -139,6 +139,8 @@ def _bad(tmp_path: Path, body: str) -> Path:
      "channels.plate_z.times_s", "values has 1"),
     ('[baseline]\nscenario = "../no_such_scenario.toml"\n', "baseline.scenario", "does not exist"),
     ('[baseline]\nscenario = "x.toml"\noverides = []\n', "baseline.overides", "Did you mean 'overrides'"),
+    ('[metrics]\npeak_contact_force_n = { value = nan }\n', "metrics.peak_contact_force_n", "could never pass"),
+    ('[metrics]\n"" = { value = 1 }\n', "metrics.", "non-empty dotted summary key"),
 ])
 def test_a_bad_baseline_is_named_with_its_key(tmp_path: Path, capsys: pytest.CaptureFixture[str], body: str,
                                               key: str, words: str) -> None:
@@ -183,3 +185,30 @@ def test_the_comparison_rule() -> None:
     assert not compare_metric("s", "x", MetricSpec(1.0), None).passed
     row = compare_metric("s", "x", MetricSpec(1.0), MISSING)
     assert not row.passed and row.now == "(missing)"
+
+
+def test_a_corrupt_baseline_file_says_what_to_do(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A baseline cut short, overwritten with bytes, a folder or a dangling link in baselines/: exit 2, one
+    paragraph naming the file and the remedy, no traceback."""
+    good = (SCENARIOS / "baselines" / "droptest_ideal_spring.toml").read_text()
+    folder = tmp_path / "scenarios"
+    bdir = folder / "baselines"
+    bdir.mkdir(parents=True)
+    shutil.copy(SPRING, folder / SPRING.name)
+    target = bdir / "droptest_ideal_spring.toml"
+    cases = {"cut_short": lambda: target.write_text(good[: len(good) // 2] + "\n[metrics\n"),
+             "bytes": lambda: target.write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe"),
+             "folder": target.mkdir,
+             "dangling_link": lambda: target.symlink_to(tmp_path / "gone.toml")}
+    words = {"cut_short": "not valid TOML", "bytes": "not UTF-8", "folder": "is a folder",
+             "dangling_link": "broken symbolic link"}
+    for name, make in cases.items():
+        if target.is_dir() and not target.is_symlink():
+            target.rmdir()
+        else:
+            target.unlink(missing_ok=True)
+        make()
+        assert regress(folder, "--out", tmp_path / "out") == 2, name
+        err = capsys.readouterr().err
+        assert str(target) in err and words[name] in err and "Traceback" not in err, (name, err)
+        assert name == "folder" or ("git checkout --" in err and "--update" in err), (name, err)

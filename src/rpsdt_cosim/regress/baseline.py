@@ -37,6 +37,7 @@ from typing import Any
 
 import tomli_w
 
+from rpsdt_cosim.errors import ScenarioError
 from rpsdt_cosim.scenario.load import read_toml
 from rpsdt_cosim.scenario.schema import Field, Table, Where, close_match_hint, validate_table
 
@@ -162,6 +163,35 @@ class Baseline:
         return any(name == e or name.startswith(e + ".") for e in (*NEVER_COMPARED, *self.exclude))
 
 
+#: What to do with a baseline that cannot be read: the file is reviewed like code, so it is in version control.
+_RESTORE = ("restore it from version control (git checkout -- FILE) or write it anew from a run with "
+            "rpsdt-cosim regress SCENARIO --update")
+
+
+def _read_baseline_toml(path: Path) -> dict[str, Any]:
+    """The TOML of a baseline file, or one ``ScenarioError`` that names the file, the fault and the remedy."""
+    hint = _RESTORE.replace("FILE", str(path))
+    if path.is_dir():
+        raise ScenarioError(f"baseline file {path} is a folder, not a file: regress reads every *.toml in the "
+                            "baselines folder; rename or move it.")
+    if not path.is_file():
+        why = "a broken symbolic link" if path.is_symlink() else "missing"
+        raise ScenarioError(f"baseline file {path} is {why}: {hint}.")
+    try:
+        with path.open("rb") as handle:
+            data: dict[str, Any] = tomllib.load(handle)
+            return data
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML ({exc}); the baseline is corrupt: {hint}.") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{path}: not UTF-8 text (byte {exc.start}); the baseline is corrupt: {hint}.") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: arrays or tables nested too deep for a baseline; it is corrupt: {hint}.") \
+            from None
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot be read ({exc.strerror}): {hint}.") from None
+
+
 def is_baseline_file(path: Path) -> bool:
     """True for a TOML file with a ``[baseline]`` table (a scenario file has ``[scenario]`` instead)."""
     return "baseline" in read_toml(path)
@@ -183,7 +213,7 @@ def read_baseline(path: Path) -> Baseline:
         not exist, or a metric is excluded; the message names the file and the dotted key.
     """
     path = Path(path)
-    raw = read_toml(path)
+    raw = _read_baseline_toml(path)
     where = Where(path)
     for name in raw:
         if name not in _TOP:
@@ -204,7 +234,12 @@ def read_baseline(path: Path) -> Baseline:
         mw = where.child("metrics").child(name)
         if base.excluded(name):
             raise mw.error("is never compared or is named in baseline.exclude; remove it or the exclusion.")
+        if not name or any(not part.strip() for part in name.split(".")):
+            raise mw.error("a metric needs a non-empty dotted summary key (e.g. peak_contact_force_n).")
         m = validate_table(_METRIC, table, mw)
+        if isinstance(m["value"], float) and math.isnan(m["value"]):
+            raise mw.error("value is nan, which equals nothing, so this check could never pass; store what the "
+                           "summary holds (null = true for a JSON null) or rerun with --update.")
         if m["null"] and m["value"] is not None:
             raise mw.error("has both a value and null = true; keep one.")
         if isinstance(m["value"], (bool, str)) and (m["abs"] is not None or m["rel"] is not None):
