@@ -184,3 +184,67 @@ def test_failed_case_is_recorded_and_sweep_finishes(tmp_path: Path, capsys: pyte
     printed = capsys.readouterr().out
     assert "total lab time of the 1 shortlisted case(s)" in printed
     assert "total lab time" in (out / "shortlist.txt").read_text()
+
+
+def test_a_list_shaped_case_json_is_named_with_what_to_do(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = write(tmp_path, f'[sweep]\nbase = "{DROP}"\nset = {SHORT}\n[parameters]\n"{K}" = {{ values = [8000.0] }}')
+    case_dir = tmp_path / "out" / "case_0001"
+    case_dir.mkdir(parents=True)
+    (case_dir / "case.json").write_text('[{"case": "case_0001"}]\n')
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert f"{case_dir / 'case.json'}: expected a JSON object" in err and "got a list" in err
+    assert f"Delete {case_dir}" in err and "Traceback" not in err
+    assert not (case_dir / "summary.json").exists()  # nothing ran
+
+
+def _closed_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])  # closed again when the block ends: nothing listens there
+
+
+def test_a_closed_scheduler_port_is_one_clear_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = write(tmp_path, f'[sweep]\nbase = "{DROP}"\nset = {SHORT}\n[parameters]\n"{K}" = {{ values = [8000.0] }}')
+    out = tmp_path / "out"
+    address = f"tcp://127.0.0.1:{_closed_port()}"
+    assert main(["sweep", str(path), "--out", str(out), "--scheduler", address]) == 2
+    err = capsys.readouterr().err
+    assert f"--scheduler {address}: no Dask scheduler answers there (Connection refused)" in err
+    assert "dask scheduler" in err and "leave --scheduler out" in err and "Traceback" not in err
+    assert not out.exists()  # refused before the sweep wrote anything
+    assert main(["sweep", str(path), "--out", str(out), "--scheduler", "localhost"]) == 2
+    assert "expected tcp://HOST:PORT" in capsys.readouterr().err
+
+
+def test_a_port_that_answers_but_is_no_scheduler_is_one_clear_error(tmp_path: Path) -> None:
+    import socket
+    import threading
+
+    from rpsdt_cosim.sweep.execute import _client
+
+    server = socket.create_server(("127.0.0.1", 0))
+    stop = threading.Event()
+
+    def answer() -> None:  # an HTTP server, say: it answers every connection with text and closes
+        server.settimeout(0.2)
+        while not stop.is_set():
+            try:
+                conn, _ = server.accept()
+            except TimeoutError:
+                continue
+            with conn:
+                conn.sendall(b"HTTP/1.0 400 Bad Request\r\nContent-Length: 0\r\n\r\n" * 4)
+
+    thread = threading.Thread(target=answer, daemon=True)
+    thread.start()
+    address = f"tcp://127.0.0.1:{server.getsockname()[1]}"
+    try:
+        with pytest.raises(ScenarioError, match=r"no Dask scheduler answers there \(something answers"):
+            _client(ExecOptions(scheduler=address))
+    finally:
+        stop.set()
+        thread.join(2.0)
+        server.close()

@@ -89,6 +89,10 @@ def run_sweep_cli(args: argparse.Namespace) -> int:
     if args.top is not None and args.top < 1:
         raise ScenarioError(f"--top {args.top}: the shortlist needs at least 1 case.")
     _check_extra()
+    if args.scheduler:  # before anything is written: a closed port is a typo, not a campaign
+        from rpsdt_cosim.sweep.execute import check_scheduler
+
+        check_scheduler(args.scheduler)
     spec = load_sweep(args.sweep)
     cases = expand(spec, quick=args.quick)
     check_cases(spec, cases)

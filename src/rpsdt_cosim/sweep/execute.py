@@ -17,6 +17,7 @@ import importlib
 import json
 import logging
 import os
+import socket
 import subprocess
 import sys
 import time
@@ -25,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from rpsdt_cosim.errors import ScenarioError
 from rpsdt_cosim.sweep.expand import Case
 
 FINAL = ("completed", "safe_stop", "error")
@@ -94,10 +96,16 @@ def run_case(base: Path, case: Case, case_dir: Path, figures: bool = False) -> C
 
 def previous_record(case: Case, case_dir: Path, retry_failed: bool) -> CaseRecord | None:
     """The record of an already finished case (same overrides, final status), or None to run it."""
+    path = case_dir / "case.json"
     try:
-        stored = json.loads((case_dir / "case.json").read_text())
-    except (OSError, ValueError):
+        stored = json.loads(path.read_text())
+    except (OSError, ValueError):  # none yet, or cut short by an interrupted run: the case runs again
         return None
+    if not isinstance(stored, dict):
+        raise ScenarioError(f"{path}: expected a JSON object {{\"case\", \"parameters\", \"overrides\"}} as a sweep "
+                            f"writes it, got a {type(stored).__name__}; this folder's case.json was not written by "
+                            f"rpsdt-cosim sweep. Delete {case_dir} to run the case again, or give the sweep "
+                            "another --out.")
     summary = _read_summary(case_dir)
     if summary is None or stored.get("overrides") != list(case.overrides):
         return None
@@ -149,10 +157,39 @@ def _distributed() -> Any:
     return importlib.import_module("dask.distributed")
 
 
+#: How long a sweep waits for an existing scheduler to answer (s) before it says so.
+SCHEDULER_TIMEOUT_S = 10.0
+
+
+def _scheduler_error(address: str, why: str) -> ScenarioError:
+    return ScenarioError(f"--scheduler {address}: no Dask scheduler answers there ({why}). Start one with "
+                         "'dask scheduler' and its workers with 'dask worker <address>', check the address and "
+                         "port, or leave --scheduler out to run on a local cluster.")
+
+
+def check_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S) -> None:
+    """Refuse at once a ``tcp://host:port`` (or ``host:port``) where nothing listens, before Dask's retries."""
+    rest = address.split("://", 1)[1] if "://" in address else address
+    if "://" in address and not address.startswith("tcp://"):
+        return  # tls://, ucx://, ...: left to Dask's own connect
+    host, sep, port = rest.rstrip("/").rpartition(":")
+    if not sep or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ScenarioError(f"--scheduler {address}: expected tcp://HOST:PORT, for example tcp://10.0.0.5:8786.")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        raise _scheduler_error(address, exc.strerror or type(exc).__name__) from None
+
+
 def _client(options: ExecOptions) -> Any:
     distributed = _distributed()
     if options.scheduler:
-        return distributed.Client(options.scheduler)
+        check_scheduler(options.scheduler)
+        try:
+            return distributed.Client(options.scheduler, timeout=SCHEDULER_TIMEOUT_S)
+        except Exception as exc:  # something listens there, but not a scheduler (Dask may misread its bytes)
+            raise _scheduler_error(options.scheduler, f"something answers, but not as a Dask scheduler: "
+                                   f"{type(exc).__name__}: {str(exc)[:160]}") from None
     n = options.workers or os.cpu_count() or 1
     cluster = distributed.LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                            silence_logs=logging.ERROR)
