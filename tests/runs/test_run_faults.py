@@ -60,9 +60,26 @@ def test_an_fmu_that_dies_ends_the_run_with_exit_3_and_its_outputs(
     summary, status = _ended(out)
     assert summary["status"] == status == "error"
     assert cause in summary["message"] and "simulated time t = " in summary["message"]
-    assert 0.0 <= summary["sim_time_s"] <= 0.02
+    assert 0.0 <= summary["sim_time_s"] <= 0.02 + 2e-4  # a hung doStep reports the time it was called at
     if mode != 3:  # a signal or the watchdog: the child's Python stack names the FMU call
         assert "instance.py" in summary["message"]
+    if mode == 4:  # the per-call watchdog names the call, the FMU and the simulated time of the call
+        assert "fmi2DoStep of FMU 'plate' at simulated time t = 0.02" in summary["message"]
+
+
+def test_a_get_call_that_never_returns_is_named_by_the_watchdog(tmp_path: Path, scenario_for: Any) -> None:
+    """The watchdog times each FMI call: a hang in fmi2GetReal (after a step that reached t = 0.02 s) is
+    reported with that call, its FMU and the simulated time, not as a gap between progress reports."""
+    out = tmp_path / "run"
+    proc = subprocess.run(_cli(str(scenario_for(5)), "--out", str(out), "--watchdog", "3"),
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 3, proc.stderr
+    summary, status = _ended(out)
+    assert summary["status"] == status == "error"
+    message = summary["message"]
+    assert "an FMU call did not return for 3 s" in message and "fmi2GetReal of FMU 'plate'" in message, message
+    assert summary["sim_time_s"] == pytest.approx(0.02, abs=2e-4)  # the end of the step that reached fail_at
+    assert "Traceback" not in proc.stderr and "fmi2GetReal" in proc.stderr
 
 
 def test_sigterm_to_a_run_stuck_in_an_fmu(tmp_path: Path, scenario_for: Any) -> None:
