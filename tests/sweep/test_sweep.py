@@ -248,3 +248,61 @@ def test_a_port_that_answers_but_is_no_scheduler_is_one_clear_error(tmp_path: Pa
         stop.set()
         thread.join(2.0)
         server.close()
+
+
+def _huge(tmp_path: Path, design: str) -> Path:
+    """10^12 cases: six parameters of 100 values each (grid), or a Latin hypercube of 10^12 samples."""
+    params = "\n".join(f'"substructures.plate.start.p{j}" = {{ start = 0.0, stop = 99.0, step = 1.0 }}'
+                       for j in range(6))
+    head = f'[sweep]\nbase = "{DROP}"\n' + ('design = "lhs"\nsamples = 1_000_000_000_000\nseed = 3\n'
+                                           if design == "lhs" else "")
+    return write(tmp_path, head + "[parameters]\n" + params, f"huge_{design}.toml")
+
+
+@pytest.mark.parametrize("design", ["grid", "lhs"])
+def test_a_sweep_of_10_to_the_12_cases_is_planned_in_bounded_memory(tmp_path: Path, design: str) -> None:
+    import random
+    import tracemalloc
+
+    path = _huge(tmp_path, design)
+    tracemalloc.start()
+    try:
+        plan = expand(load_sweep(path))
+        assert plan.n_cases == len(plan) == 10**12
+        first, last = plan[0], plan[-1]
+        rng = random.Random(5)
+        picks = {i: plan[i] for i in (rng.randrange(10**12) for _ in range(200))}
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 50 * 2**20, f"{peak / 2**20:.1f} MB"
+    print(f"\n{design}: 10^12 cases planned, first/last/200 random cases read, tracemalloc peak "
+          f"{peak / 2**20:.2f} MB")
+    key = [p.name for p in load_sweep(path).parameters]
+    assert first.case_id == "case_0000000000001" and last.case_id == "case_1000000000000"
+    if design == "grid":  # mixed radix, last parameter fastest
+        assert [first.parameters[k] for k in key] == [0.0] * 6 and [last.parameters[k] for k in key] == [99.0] * 6
+        for i, case in picks.items():
+            digits = [int(case.parameters[k]) for k in key]
+            assert int("".join(f"{d:02d}" for d in digits)) == i
+    else:  # every value one of the listed ones, by stratified index of a permutation: i -> case is one-to-one
+        for case in (first, last, *picks.values()):
+            assert all(case.parameters[k] in [float(v) for v in range(100)] for k in key)
+    assert plan[123_456_789].overrides == expand(load_sweep(path))[123_456_789].overrides  # the same each time
+
+
+def test_the_lazy_latin_hypercube_puts_one_sample_in_every_stratum() -> None:
+    from rpsdt_cosim.sweep.plan import Permutation
+
+    for n in (1, 2, 7, 64, 1000, 4097):
+        perm = Permutation(n, b"key")
+        assert sorted(perm(i) for i in range(n)) == list(range(n))  # a bijection of [0, n)
+    assert [Permutation(1000, b"a")(i) for i in range(5)] != [Permutation(1000, b"b")(i) for i in range(5)]
+
+
+def test_a_sweep_over_the_case_limit_is_refused_at_once(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    assert main(["sweep", str(_huge(tmp_path, "grid")), "--out", str(out)]) == 2  # counted, not enumerated
+    err = capsys.readouterr().err
+    assert "1,000,000,000,000 cases, more than the 1,000,000" in err and "RPSDT_COSIM_MAX_SWEEP_CASES" in err
+    assert not out.exists()

@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -46,9 +48,24 @@ def add_parser(sub: Any) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress display")
 
 
-def _write_manifest(spec: SweepSpec, cases: list[Case], out_dir: Path, quick: bool) -> None:
+#: sweep.json lists the cases up to this many; a larger sweep's manifest gives their count (each case is
+#: rebuilt from its index by the sweep file).
+MANIFEST_CASES = 10_000
+#: The most cases a sweep runs, unless RPSDT_COSIM_MAX_SWEEP_CASES says otherwise.
+MAX_CASES = 1_000_000
+
+
+def max_cases() -> int:
+    text = os.environ.get("RPSDT_COSIM_MAX_SWEEP_CASES", "")
+    return int(text) if text.isdigit() else MAX_CASES
+
+
+def _write_manifest(spec: SweepSpec, cases: Sequence[Case], out_dir: Path, quick: bool) -> None:
+    listed = len(cases) <= MANIFEST_CASES
     manifest = {"sweep": spec.name, "sweep_file": str(spec.path.resolve()), "base": str(spec.base),
-                "design": spec.design, "seed": spec.seed, "quick": quick, "cases": [c.as_dict() for c in cases]}
+                "design": spec.design, "seed": spec.seed, "quick": quick, "n_cases": len(cases),
+                "cases": [c.as_dict() for c in cases] if listed else "not listed: more than "
+                         f"{MANIFEST_CASES}; case_<i> is case i of the sweep file's plan"}
     (out_dir / "sweep.json").write_text(json.dumps(manifest, indent=2) + "\n")
 
 
@@ -95,6 +112,13 @@ def run_sweep_cli(args: argparse.Namespace) -> int:
         check_scheduler(args.scheduler)
     spec = load_sweep(args.sweep)
     cases = expand(spec, quick=args.quick)
+    limit = max_cases()
+    if cases.n_cases > limit:
+        hours = cases.n_cases * 2.0 / 3600.0  # at the ~2 s of the shortest shipped case, on one core
+        raise ScenarioError(f"{spec.path}: key 'parameters': the sweep has {cases.n_cases:,} cases, more than the "
+                            f"{limit:,} a sweep runs (at 2 s each, {hours:,.0f} core-hours). Vary fewer values, or "
+                            "sample the space with design = \"lhs\" and samples = N; RPSDT_COSIM_MAX_SWEEP_CASES "
+                            "raises the limit.")
     check_cases(spec, cases)
     out_dir = (args.out or Path("runs") / "sweeps" / (spec.name + ("-quick" if args.quick else ""))).resolve()
     out_dir.mkdir(parents=True, exist_ok=True)

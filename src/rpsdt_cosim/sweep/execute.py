@@ -131,6 +131,11 @@ class SweepProgress:
         self._start = time.monotonic()
         self.show()
 
+    def skip(self) -> None:
+        """A case already finished (resume): counted done, not timed."""
+        self.done += 1
+        self.show()
+
     def update(self, record: CaseRecord) -> None:
         self.done += 1
         self._ran += 1
@@ -196,41 +201,62 @@ def _client(options: ExecOptions) -> Any:
     return distributed.Client(cluster)
 
 
+#: Cases submitted to Dask at once per worker: enough to keep every worker busy, while the plan is read
+#: lazily (a sweep never holds more futures than this, whatever its size).
+IN_FLIGHT_PER_WORKER = 4
+
+
 def run_cases(base: Path, cases: Sequence[Case], out_dir: Path, options: ExecOptions,
               on_record: Callable[[CaseRecord], None] | None = None) -> list[CaseRecord]:
-    """Run every case not already finished in ``out_dir``; return a record per case, in case order."""
+    """Run every case not already finished in ``out_dir``; return a record per case, in case order.
+
+    The cases are read from ``cases`` one at a time and at most ``IN_FLIGHT_PER_WORKER`` per worker are
+    submitted at once, so a lazy plan (:class:`~rpsdt_cosim.sweep.expand.CasePlan`) stays lazy.
+    """
     as_completed = _distributed().as_completed
     out_dir = out_dir.resolve()  # workers see the same absolute paths (the shared-path requirement)
     records: dict[str, CaseRecord] = {}
-    todo = []
-    for case in cases:
-        prev = previous_record(case, out_dir / case.case_id, options.retry_failed)
-        if prev is None:
-            todo.append(case)
-        else:
-            records[case.case_id] = prev
-    progress = SweepProgress(options.label or out_dir.name, len(cases), len(records), options.progress)
+    progress = SweepProgress(options.label or out_dir.name, len(cases), 0, options.progress)
+    client: Any = None
+    pending: Any = None
+    futures: dict[Any, Case] = {}
+
+    def collect(future: Any) -> None:
+        case = futures.pop(future)
+        try:
+            record: CaseRecord = future.result()
+        except Exception as exc:  # the worker itself failed; the case reruns on resume
+            record = CaseRecord(case, "error", 1, f"Dask task failed: {type(exc).__name__}: {exc}")
+        records[case.case_id] = record
+        progress.update(record)
+        if on_record is not None:
+            on_record(record)
+
     try:
-        if todo:
-            client = _client(options)
-            try:
-                futures = {client.submit(run_case, base, c, out_dir / c.case_id, options.figures, pure=False): c
-                           for c in todo}
-                for future in as_completed(futures):
-                    case = futures[future]
-                    try:
-                        record: CaseRecord = future.result()
-                    except Exception as exc:  # the worker itself failed; the case reruns on resume
-                        record = CaseRecord(case, "error", 1, f"Dask task failed: {type(exc).__name__}: {exc}")
-                    records[case.case_id] = record
-                    progress.update(record)
-                    if on_record is not None:
-                        on_record(record)
-            finally:
-                cluster = None if options.scheduler else client.cluster
-                client.close()
-                if cluster is not None:
-                    cluster.close()
+        for case in cases:
+            prev = previous_record(case, out_dir / case.case_id, options.retry_failed)
+            if prev is not None:
+                records[case.case_id] = prev
+                progress.skip()
+                continue
+            if client is None:
+                client = _client(options)
+                window = IN_FLIGHT_PER_WORKER * max(1, len(client.scheduler_info().get("workers", {})) or 1)
+            future = client.submit(run_case, base, case, out_dir / case.case_id, options.figures, pure=False)
+            futures[future] = case
+            if pending is None:
+                pending = as_completed([future])
+            else:
+                pending.add(future)
+            while len(futures) >= window:
+                collect(next(pending))
+        while futures:
+            collect(next(pending))
     finally:
         progress.close()
-    return [records[c.case_id] for c in cases if c.case_id in records]
+        if client is not None:
+            cluster = None if options.scheduler else client.cluster
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    return [records[k] for k in sorted(records)]  # ids are zero-padded: this is case order

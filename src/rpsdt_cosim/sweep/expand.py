@@ -21,20 +21,18 @@ Derived parameters (AAR scenarios)
 
 from __future__ import annotations
 
-import itertools
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from typing import Any
-
-import numpy as np
+from typing import Any, overload
 
 from rpsdt_cosim.errors import ScenarioError
 from rpsdt_cosim.runner import load_checked
 from rpsdt_cosim.scenario import Scenario, load_scenario
 from rpsdt_cosim.scenario.load import read_toml
-from rpsdt_cosim.sweep.spec import ClockGeometry, Parameter, SweepSpec, Value
+from rpsdt_cosim.sweep.plan import DesignPoints, clean
+from rpsdt_cosim.sweep.spec import ClockGeometry, SweepSpec, Value
 
 AIM_KEYS = ("aim_x", "aim_y", "aim_z")
 
@@ -51,33 +49,10 @@ class Case:
         return {"case": self.case_id, "parameters": dict(self.parameters), "overrides": list(self.overrides)}
 
 
-def _clean(value: float) -> float:
-    """12 significant digits, so 0.1 + 2 * 0.1 is written 0.3 in overrides and tables."""
-    return float(f"{value:.12g}")
-
-
-def _pick(param: Parameter, u: float) -> Value:
-    """The value of ``param`` at the unit-interval coordinate ``u`` of a Latin hypercube point."""
-    if param.continuous:
-        return _clean(param.low + u * (param.high - param.low))
-    index = min(int(u * len(param.values)), len(param.values) - 1)  # stratified over the listed values
-    return param.values[index]
-
-
 def design_points(spec: SweepSpec) -> list[dict[str, Value]]:
-    """The parameter values of every case, in a fixed order (grid: last parameter varies fastest)."""
-    params = spec.parameters
-    if spec.design == "grid":
-        grids = [[_clean(v) if isinstance(v, float) else v for v in p.values] for p in params]
-        return [dict(zip([p.name for p in params], combo, strict=True)) for combo in itertools.product(*grids)]
-    from scipy.stats import qmc
-
-    try:
-        sampler = qmc.LatinHypercube(d=len(params), rng=np.random.default_rng(spec.seed))
-    except TypeError:  # SciPy < 1.15 spells it seed
-        sampler = qmc.LatinHypercube(d=len(params), seed=spec.seed)
-    unit = sampler.random(n=spec.samples)
-    return [{p.name: _pick(p, float(row[j])) for j, p in enumerate(params)} for row in unit]
+    """Every case's parameter values as a list (grid: last parameter varies fastest): for small sweeps and
+    tests; the sweep itself reads them one at a time from :class:`DesignPoints`."""
+    return list(DesignPoints(spec))
 
 
 def clock_aim(aim12_m: Sequence[float], clock: float, geo: ClockGeometry) -> tuple[float, float, float]:
@@ -119,33 +94,79 @@ def _derived(name: str, value: Value, base_raw: dict[str, Any], spec: SweepSpec)
     sub = _substructure_with(base_raw, AIM_KEYS, spec, name)
     start = base_raw["substructures"][sub]["start"]
     aim = clock_aim([float(start[k]) for k in AIM_KEYS], float(value), spec.clock)
-    return [f"substructures.{sub}.start.{k}={_clean(v)!r}" for k, v in zip(AIM_KEYS, aim, strict=True)]
+    return [f"substructures.{sub}.start.{k}={clean(v)!r}" for k, v in zip(AIM_KEYS, aim, strict=True)]
 
 
-def expand(spec: SweepSpec, quick: bool = False) -> list[Case]:
-    """Every case of the sweep with its overrides: the sweep's ``set``, ``quick`` (if asked), then the parameters."""
-    from rpsdt_cosim.sweep.spec import DERIVED
+class CasePlan(Sequence[Case]):
+    """The cases of a sweep, each built from its index when asked for: none is stored (see :mod:`.plan`)."""
 
-    base_raw = read_toml(spec.base)
-    common = [*spec.fixed, *(spec.quick if quick else ())]
-    cases = []
-    points = design_points(spec)
-    width = max(4, len(str(len(points))))
-    for i, point in enumerate(points, start=1):
-        overrides = list(common)
+    def __init__(self, spec: SweepSpec, quick: bool = False) -> None:
+        self.spec, self.points = spec, DesignPoints(spec)
+        self.n_cases = self.points.n_cases
+        self._base_raw = read_toml(spec.base)
+        self._common = (*spec.fixed, *(spec.quick if quick else ()))
+        self._width = max(4, len(str(self.n_cases)))
+        from rpsdt_cosim.sweep.spec import DERIVED
+
+        for p in spec.parameters:  # each value of a derived parameter once, not each case: bounded work
+            if p.name in DERIVED:
+                for value in p.values or (p.low, p.high):
+                    _derived(p.name, value, self._base_raw, spec)
+
+    def __len__(self) -> int:
+        return self.n_cases
+
+    def case(self, i: int) -> Case:
+        """Case ``i`` (0-based; its id counts from 1): the sweep's ``set``, ``quick``, then the parameters."""
+        from rpsdt_cosim.sweep.spec import DERIVED
+
+        point = self.points.point(i)
+        overrides = list(self._common)
         for name, value in point.items():
             if name in DERIVED:
-                overrides += _derived(name, value, base_raw, spec)
+                overrides += _derived(name, value, self._base_raw, self.spec)
             else:
                 overrides.append(f"{name}={_format(value)}")
-        cases.append(Case(f"case_{i:0{width}d}", point, tuple(overrides)))
-    return cases
+        return Case(f"case_{i + 1:0{self._width}d}", point, tuple(overrides))
+
+    @overload
+    def __getitem__(self, i: int) -> Case: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> list[Case]: ...
+
+    def __getitem__(self, i: int | slice) -> Case | list[Case]:
+        if isinstance(i, slice):
+            return [self.case(k) for k in range(*i.indices(self.n_cases))]
+        return self.case(i + self.n_cases if i < 0 else i)
+
+    def __iter__(self) -> Iterator[Case]:
+        return (self.case(k) for k in range(self.n_cases))
+
+
+def expand(spec: SweepSpec, quick: bool = False) -> CasePlan:
+    """Every case of the sweep with its overrides, lazily: a sequence whose cases are built when read."""
+    return CasePlan(spec, quick)
+
+
+#: Up to this many cases every one is checked before any runs; a larger sweep checks this many, evenly
+#: spread over it (the first and the last among them), and a case that still fails ends as an error row.
+CHECK_ALL = 2000
+
+
+def checked_indices(n_cases: int, limit: int = CHECK_ALL) -> list[int]:
+    """Which cases :func:`check_cases` loads: all of them, or ``limit`` spread evenly from first to last."""
+    if n_cases <= limit:
+        return list(range(n_cases))
+    return sorted({round(k * (n_cases - 1) / (limit - 1)) for k in range(limit)})
 
 
 def check_cases(spec: SweepSpec, cases: Sequence[Case]) -> list[Scenario]:
-    """``load_scenario`` on every case before anything runs; the error names the case and its parameters."""
+    """``load_scenario`` on every case before anything runs (on :func:`checked_indices` of a large sweep);
+    the error names the case and its parameters."""
     scenarios = []
-    for n, case in enumerate(cases):
+    for n, k in enumerate(checked_indices(len(cases))):
+        case = cases[k]
         # The FMUs are read once; again only for a case that changes an FMU path.
         check = n == 0 or any(".fmu=" in o for o in case.overrides)
         try:
