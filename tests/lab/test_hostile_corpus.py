@@ -305,3 +305,36 @@ def test_hostile_corpus_is_refused_and_the_test_is_unchanged(make_lab: MakeLab) 
     assert sup["slow_peer_drops"] == 1, sup
     assert sup["links_refused"] >= 40 - links.MAX_PENDING, sup
     assert got == clean  # bit for bit
+
+
+def test_malformed_egm_from_the_pinned_address_is_counted_and_dropped() -> None:
+    """The EGM port's parser behind the pin, with the seal off (a real IRB 120 cannot seal): every datagram
+    of the malformed corpus comes from the pinned address, none is accepted, the loop goes on, and a
+    genuine datagram after them is still taken."""
+    from test_egm import MALFORMED_ROBOT
+
+    from conftest import AAR_SCENARIO
+    from rpsdt_cosim.lab.egm import EgmFeedback
+    from rpsdt_cosim.lab.parts import build_parts
+    from rpsdt_cosim.lab.supervisor import Supervisor
+
+    sup = Supervisor(b"\x00" * 32)
+    robot_rsi, robot_egm, sensor = _udp(), _udp(), _udp()
+    try:
+        sup.configure(build_parts(str(AAR_SCENARIO), []), "stepped", 5.0, None)
+        sup.pin(robot_rsi.getsockname(), sensor.getsockname(), robot_egm.getsockname())
+        to = (HOST, sup.ports["egm_port"])
+        for data, _why in MALFORMED_ROBOT.values():
+            robot_egm.sendto(data, to)
+        robot_egm.sendto(EgmFeedback(1, 0, (0.0,) * 6, (0.0,) * 3, (1.0, 0.0, 0.0, 0.0)).encode(), to)
+        for _ in range(100):  # the datagrams are on loopback; read until all are in
+            select.select([sup.egm], [], [], 0.1)
+            sup._on_udp("egm")
+            if sup.stats["egm_malformed"] + sup.stats["egm_received"] >= len(MALFORMED_ROBOT) + 1:
+                break
+        assert sup.stats["egm_malformed"] == len(MALFORMED_ROBOT) and sup.stats["egm_received"] == 1
+        assert sup.assembler.got.keys() == {"egm"}  # the genuine one waits for its cycle's RSI datagram
+    finally:
+        sup.close()
+        for s in (robot_rsi, robot_egm, sensor):
+            s.close()
