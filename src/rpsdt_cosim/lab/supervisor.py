@@ -385,7 +385,8 @@ class Supervisor:
 
     def pin(self, robot: tuple[str, int] | None, sensor: tuple[str, int], egm: tuple[str, int] | None = None) -> None:
         """Accept RSI datagrams from ``robot``, EGM ones from ``egm`` and F/T samples from ``sensor`` only."""
-        self.peers = {"rsi": robot, "egm": egm}
+        used = {c.protocol for c in self.specs}  # a channel this test has no robot for stays unpinned
+        self.peers = {p: a for p, a in (("rsi", robot), ("egm", egm)) if p in used}
         self.sensor_addr = sensor
         missing = [c.protocol.upper() for c in self.specs if self.peers.get(c.protocol) is None]
         if missing:
