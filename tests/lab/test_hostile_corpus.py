@@ -13,14 +13,19 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from conftest import SCENARIO, MakeLab, run_trials
+from test_egm import MALFORMED_ROBOT
+
+from conftest import AAR_SCENARIO, SCENARIO, MakeLab, run_trials
 from rpsdt_cosim.errors import TransferError
 from rpsdt_cosim.lab import links, robot_server
 from rpsdt_cosim.lab.auth import auth_mac, new_nonce
 from rpsdt_cosim.lab.client import LabTransfer
+from rpsdt_cosim.lab.egm import EgmFeedback
 from rpsdt_cosim.lab.framing import Channel, MasterBusy, encode
+from rpsdt_cosim.lab.parts import build_parts
 from rpsdt_cosim.lab.rsi import RobotDatagram, SensorReply
 from rpsdt_cosim.lab.sensor_stream import FtSample
+from rpsdt_cosim.lab.supervisor import Supervisor
 from rpsdt_cosim.lab.wire import daq_to_dict
 from rpsdt_cosim.scenario import load_scenario
 
@@ -311,13 +316,6 @@ def test_malformed_egm_from_the_pinned_address_is_counted_and_dropped() -> None:
     """The EGM port's parser behind the pin, with the seal off (a real IRB 120 cannot seal): every datagram
     of the malformed corpus comes from the pinned address, none is accepted, the loop goes on, and a
     genuine datagram after them is still taken."""
-    from test_egm import MALFORMED_ROBOT
-
-    from conftest import AAR_SCENARIO
-    from rpsdt_cosim.lab.egm import EgmFeedback
-    from rpsdt_cosim.lab.parts import build_parts
-    from rpsdt_cosim.lab.supervisor import Supervisor
-
     sup = Supervisor(b"\x00" * 32)
     robot_rsi, robot_egm, sensor = _udp(), _udp(), _udp()
     try:
