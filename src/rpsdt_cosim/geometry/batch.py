@@ -32,6 +32,7 @@ import fcl
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rpsdt_cosim import kernels
 from rpsdt_cosim.geometry.closed_forms import (
     ConvexTables,
     cylinder_apart,
@@ -51,6 +52,7 @@ from rpsdt_cosim.geometry.parts import (
     convex_element,
     convex_panel_vertices,
 )
+from rpsdt_cosim.kernels.overlap import sphere_box_candidates
 from rpsdt_cosim.spatial import Pose, Vector
 
 _SPHERE, _CYLINDER, _CONVEX, _OTHER = 0, 1, 2, 3
@@ -274,8 +276,7 @@ class BatchOverlaps:
         m, na = len(t), len(a.sphere_r)
         # (m, na, 3) a's bounding spheres in b; a batched matmul is several times faster than einsum here.
         sc = (R @ self._sphere_c_t).transpose(0, 2, 1) + t[:, None, :]
-        flat = sc.reshape(-1, 3)
-        r_flat = np.tile(a.sphere_r, m)
+        flat = np.ascontiguousarray(sc.reshape(-1, 3))
         # Whole-motion pre-cull: a box around each sphere centre's path (half-diagonal `spread`) passes b's
         # slab wherever a row does (|x . axis - mid . axis| <= |x - mid|); a motion of one pseudostep
         # leaves a few of b's elements, and the rows are tested against those only. Conservative (the
@@ -287,26 +288,32 @@ class BatchOverlaps:
             margin = 1e-12 * (1.0 + float(np.abs(mid).max()) + float(np.abs(self._thin_c).max()))
             reach = np.abs(mid @ self._thin_axes - self._thin_c) <= self._slab_reach + (spread[:, None] + margin)
             cols = np.flatnonzero(reach.any(axis=0))
-        if len(cols):
-            slab = flat @ self._thin_axes[:, cols]  # |x . axis - c| <= half + r, in place (few temporaries)
-            slab -= self._thin_c[cols]
-            np.abs(slab, out=slab)
-            # Flat indices and divmod: np.nonzero of a 2-D mask is several times slower.
-            fa, j_sub = np.divmod(np.flatnonzero(slab.reshape(m, na, -1) <= self._slab_reach[:, cols]), len(cols))
-            jb = cols[j_sub]
-        else:
-            fa = jb = np.zeros(0, dtype=np.intp)
-        # The bound of _gap_bounds on the survivors: sphere to box, <= 0 (compared squared). np.take gathers
-        # faster than fancy indexing; the box-frame product is written out (einsum is slow on a 3-axis).
-        fk = np.take(flat, fa, axis=0)
-        rel = fk - np.take(b.box_c, jb, axis=0)
-        ax = np.take(b.box_axes, jb, axis=0)
-        local = rel[:, 0:1] * ax[:, 0] + rel[:, 1:2] * ax[:, 1] + rel[:, 2:3] * ax[:, 2]
-        excess = np.abs(local, out=local)
-        excess -= np.take(b.box_half, jb, axis=0)
-        np.maximum(excess, 0.0, out=excess)
-        near = np.einsum("kl,kl->k", excess, excess) <= np.take(r_flat, fa) ** 2
-        fa, jb = fa[near], jb[near]
+        if kernels.enabled():  # the same candidates in the same order, one compiled pass
+            fa, jb = sphere_box_candidates(flat, na, a.sphere_r, self._thin_axes, self._thin_c, self._slab_reach,
+                                           cols.astype(np.int64), b.box_c, b.box_axes, b.box_half)
+            fk_near = np.take(flat, fa, axis=0)
+        else:  # the numpy reference
+            if len(cols):
+                slab = flat @ self._thin_axes[:, cols]  # |x . axis - c| <= half + r, in place (few temporaries)
+                slab -= self._thin_c[cols]
+                np.abs(slab, out=slab)
+                # Flat indices and divmod: np.nonzero of a 2-D mask is several times slower.
+                fa, j_sub = np.divmod(np.flatnonzero(slab.reshape(m, na, -1) <= self._slab_reach[:, cols]), len(cols))
+                jb = cols[j_sub]
+            else:
+                fa = jb = np.zeros(0, dtype=np.intp)
+            # The bound of _gap_bounds on the survivors: sphere to box, <= 0 (compared squared). np.take gathers
+            # faster than fancy indexing; the box-frame product is written out (einsum is slow on a 3-axis).
+            fk = np.take(flat, fa, axis=0)
+            rel = fk - np.take(b.box_c, jb, axis=0)
+            ax = np.take(b.box_axes, jb, axis=0)
+            local = rel[:, 0:1] * ax[:, 0] + rel[:, 1:2] * ax[:, 1] + rel[:, 2:3] * ax[:, 2]
+            excess = np.abs(local, out=local)
+            excess -= np.take(b.box_half, jb, axis=0)
+            np.maximum(excess, 0.0, out=excess)
+            near = np.einsum("kl,kl->k", excess, excess) <= np.take(np.tile(a.sphere_r, m), fa) ** 2
+            fa, jb = fa[near], jb[near]
+            fk_near = fk[near]
         rows, ia = np.divmod(fa, na)
         n_cand = len(rows)
         signed = np.full(n_cand, np.inf)
@@ -315,7 +322,7 @@ class BatchOverlaps:
         fcl_pairs = np.zeros(n_cand, dtype=bool)
         ka, kb = a.kind[ia], b.kind[jb]
         # Element origins of a in b: the bounding-sphere centres already placed, when they are the origins.
-        centre_a = (fk[near] if self._centres_are_origins
+        centre_a = (fk_near if self._centres_are_origins
                     else np.einsum("kij,kj->ki", R[rows], a.pos[ia]) + t[rows])
         sph = ka == _SPHERE
         for mask, fn in ((sph & (kb == _CONVEX), self._sphere_convex), (sph & (kb == _CYLINDER), self._sphere_cyl),

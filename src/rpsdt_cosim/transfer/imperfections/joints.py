@@ -20,6 +20,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from rpsdt_cosim import kernels
+from rpsdt_cosim.kernels.joints import play_rows
+
 Vector = np.ndarray
 
 
@@ -43,9 +46,14 @@ class Backlash:
     def apply(self, q_motor_rows: Vector, advance: bool = True) -> Vector:
         """Link positions (m, n) for motor positions (m, n), oldest first; ``advance`` keeps the memory."""
         rows = np.asarray(q_motor_rows, dtype=float).reshape(-1, self.half.size)
+        if kernels.enabled():
+            out, link = play_rows(np.ascontiguousarray(rows), self.link, self.half)
+            if advance:
+                self.link = link
+            return out
         out = np.empty_like(rows)
         link, half = self.link.copy(), self.half
-        for i, q in enumerate(rows):
+        for i, q in enumerate(rows):  # the reference the kernel is tested against
             link = np.minimum(np.maximum(link, q - half), q + half)
             out[i] = link
         if advance:

@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import lapack
 
 from rpsdt_cosim.errors import KinematicsError
+from rpsdt_cosim.kernels.kinematics import chain_arrays
 from rpsdt_cosim.spatial import Pose, PoseBatch
 from rpsdt_cosim.transfer.robot import kinematics_batch
 
@@ -158,6 +159,7 @@ class RobotModel:
         self._chain = kinematics_batch.serial_chain(self)
         self._fits: dict[tuple[Any, ...], Vector] = {}
         self._axis_signs = np.array([link[1] for link in self._chain[:-1]]) if self._chain else np.ones(0)
+        self._chain_arrays = chain_arrays(self._chain) if self._chain else None
 
     # -- construction -------------------------------------------------------------------------------------
 

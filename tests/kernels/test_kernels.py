@@ -1,0 +1,104 @@
+"""The compiled kernels against the numpy reference paths they replace: the same bits.
+
+Each kernel forms its numbers with the same products in the same order as the numpy path (numba without
+fastmath keeps IEEE semantics, no fused multiply-adds), so the tests ask for equality, not a tolerance.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import TypeVar
+
+import numpy as np
+import pytest
+
+from rpsdt_cosim import kernels
+from rpsdt_cosim.geometry import parts as g
+from rpsdt_cosim.geometry.batch import BatchOverlaps, drogue_convex_shapes
+from rpsdt_cosim.spatial import Pose, quat_from_axis_angle
+from rpsdt_cosim.transfer.imperfections.joints import Backlash
+from rpsdt_cosim.transfer.robot import kinematics_batch
+from rpsdt_cosim.transfer.robot.kinematics import RobotModel
+
+T = TypeVar("T")
+URDFS = sorted(p.stem for p in (Path(kinematics_batch.__file__).parent / "urdf").glob("*.urdf"))
+
+pytestmark = pytest.mark.skipif(not kernels.enabled(), reason="numba is not importable or RPSDT_COSIM_KERNELS=0")
+
+
+def both(fn: Callable[[], T]) -> tuple[T, T]:
+    """``fn()`` with the kernels on, then with them off (the numpy reference)."""
+    on = fn()
+    previous = kernels.set_enabled(False)
+    try:
+        off = fn()
+    finally:
+        kernels.set_enabled(previous)
+    return on, off
+
+
+@pytest.mark.parametrize("name", URDFS)
+def test_fk_kernel_gives_the_reference_bits_and_pinocchios_pose(name: str) -> None:
+    robot = RobotModel.load(name)
+    rng = np.random.default_rng(7)
+    q = robot.q_home + rng.normal(0.0, 0.6, (251, robot.n_joints))
+    on, off = both(lambda: kinematics_batch.fk_batch(robot, q))
+    assert np.array_equal(on.rotation, off.rotation)
+    assert np.array_equal(on.position_m, off.position_m)
+    for k in (0, 100, 250):  # and both are Pinocchio's pose to rounding
+        pose = robot.fk(q[k])
+        np.testing.assert_allclose(on.position_m[k], pose.position_m, rtol=0.0, atol=1e-14)
+        np.testing.assert_allclose(on.rotation[k], pose.rotation, rtol=0.0, atol=1e-14)
+
+
+def test_backlash_kernel_is_the_play_operator_of_the_reference() -> None:
+    rng = np.random.default_rng(3)
+    width = np.array([1e-3, 2e-3, 5e-4, 0.0, 1e-3, 3e-3])
+    t = np.linspace(0.0, 1.0, 400)[:, None]
+    q = 4e-3 * np.sin(2.0 * np.pi * 3.0 * t + rng.uniform(0, 6, 6)) + rng.normal(0.0, 2e-4, (400, 6))
+
+    def run() -> tuple[np.ndarray, np.ndarray]:
+        b = Backlash(width, q[0])
+        out = b.apply(q[:250])
+        return np.vstack((out, b.apply(q[250:]))), b.link
+
+    (on, link_on), (off, link_off) = both(run)
+    assert np.array_equal(on, off) and np.array_equal(link_on, link_off)
+    # The play operator: the link is never more than half the play from the motor, and a zero play follows it.
+    assert float(np.max(np.abs(on - q) - width / 2.0)) <= 1e-18
+    assert np.array_equal(on[:, 3], q[:, 3])
+    # Without advance the memory is untouched.
+    b = Backlash(width, q[0])
+    b.apply(q[:100], advance=False)
+    assert np.array_equal(b.link, q[0])
+
+
+def _probe_poses(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Probe poses in the drogue frame around the canopy, funnel and bore (touching and apart)."""
+    lab = g.AAR_LAB_SCALE
+    r_tip = 0.5 * g.NOZZLE_TIP_DIAMETER_M * lab
+    depth = g.CANOPY_DEPTH_M * lab
+    r_c, r_rim = 0.5 * g.COUPLING_DIAMETER_M * lab, 0.5 * g.CANOPY_RIM_DIAMETER_M * lab
+    R, t = [], []
+    for _ in range(n):
+        f = rng.uniform(-0.3, 1.0)
+        radius = r_c + (r_rim - r_c) * max(f, 0.0) + rng.uniform(-2.0, 1.0) * r_tip
+        phi = rng.uniform(0.0, 2.0 * np.pi)
+        centre = np.array([-f * depth, radius * np.cos(phi), radius * np.sin(phi)])
+        pose = Pose(centre, quat_from_axis_angle(rng.normal(size=3), rng.normal(0.0, 0.3))) @ Pose(
+            np.array([r_tip, 0.0, 0.0]))
+        R.append(pose.rotation)
+        t.append(pose.position_m)
+    return np.array(R), np.array(t)
+
+
+def test_overlap_culling_kernel_gives_the_reference_contacts() -> None:
+    lab = g.AAR_LAB_SCALE
+    probe, drogue = g.probe_nozzle(scale=lab), g.drogue(scale=lab)
+    batch = BatchOverlaps(probe, drogue, drogue_convex_shapes(drogue, lab))
+    R, t = _probe_poses(np.random.default_rng(11), 400)
+    on, off = both(lambda: batch.overlaps_stacked(R, t))
+    for a, b in zip(on, off, strict=True):
+        assert np.array_equal(a, b)
+    assert int(on[0].sum()) > 50  # the poses do touch (the comparison is not between empty answers)
