@@ -16,6 +16,7 @@ import pytest
 from rpsdt_cosim import kernels
 from rpsdt_cosim.geometry import parts as g
 from rpsdt_cosim.geometry.batch import BatchOverlaps, drogue_convex_shapes
+from rpsdt_cosim.geometry.coupling import COUPLING_DIAMETER_M
 from rpsdt_cosim.spatial import Pose, quat_from_axis_angle
 from rpsdt_cosim.transfer.imperfections.joints import Backlash
 from rpsdt_cosim.transfer.robot import kinematics_batch
@@ -79,7 +80,7 @@ def _probe_poses(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarr
     lab = g.AAR_LAB_SCALE
     r_tip = 0.5 * g.NOZZLE_TIP_DIAMETER_M * lab
     depth = g.CANOPY_DEPTH_M * lab
-    r_c, r_rim = 0.5 * g.COUPLING_DIAMETER_M * lab, 0.5 * g.CANOPY_RIM_DIAMETER_M * lab
+    r_c, r_rim = 0.5 * COUPLING_DIAMETER_M * lab, 0.5 * g.CANOPY_RIM_DIAMETER_M * lab
     R, t = [], []
     for _ in range(n):
         f = rng.uniform(-0.3, 1.0)
