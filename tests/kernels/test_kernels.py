@@ -16,7 +16,9 @@ import pytest
 from rpsdt_cosim import kernels
 from rpsdt_cosim.geometry import parts as g
 from rpsdt_cosim.geometry.batch import BatchOverlaps, drogue_convex_shapes
+from rpsdt_cosim.geometry.closed_forms import cylinder_apart
 from rpsdt_cosim.geometry.coupling import COUPLING_DIAMETER_M
+from rpsdt_cosim.kernels.overlap import cylinder_convex_apart
 from rpsdt_cosim.spatial import Pose, quat_from_axis_angle
 from rpsdt_cosim.transfer.imperfections.joints import Backlash
 from rpsdt_cosim.transfer.robot import kinematics_batch
@@ -103,3 +105,22 @@ def test_overlap_culling_kernel_gives_the_reference_contacts() -> None:
     for a, b in zip(on, off, strict=True):
         assert np.array_equal(a, b)
     assert int(on[0].sum()) > 50  # the poses do touch (the comparison is not between empty answers)
+
+
+def test_cylinder_polytope_proofs_agree_with_the_reference() -> None:
+    lab = g.AAR_LAB_SCALE
+    drogue = g.drogue(scale=lab)
+    batch = BatchOverlaps(g.probe_nozzle(scale=lab), drogue, drogue_convex_shapes(drogue, lab))
+    tables = batch._b
+    rng = np.random.default_rng(5)
+    n = 4000
+    ci = rng.integers(0, tables.normals.shape[0], n)
+    centre = tables.vertices[ci].mean(axis=1) + rng.normal(0.0, 0.03, (n, 3))
+    axis = rng.normal(size=(n, 3))
+    axis /= np.linalg.norm(axis, axis=1)[:, None]
+    radius, half = rng.uniform(0.002, 0.01, n), rng.uniform(0.01, 0.05, n)
+    fast = cylinder_convex_apart(centre, axis, radius, half, ci.astype(np.int64), tables.normals, tables.offsets,
+                                 tables.vertices)
+    ref = cylinder_apart(centre, axis, radius, half, tables.normals[ci], tables.offsets[ci], tables.vertices[ci])
+    assert np.array_equal(fast, ref)
+    assert 0.2 * n < int(fast.sum()) < 0.95 * n  # both verdicts occur

@@ -52,7 +52,7 @@ from rpsdt_cosim.geometry.parts import (
     convex_element,
     convex_panel_vertices,
 )
-from rpsdt_cosim.kernels.overlap import sphere_box_candidates
+from rpsdt_cosim.kernels.overlap import cylinder_convex_apart, sphere_box_candidates
 from rpsdt_cosim.spatial import Pose, Vector
 
 _SPHERE, _CYLINDER, _CONVEX, _OTHER = 0, 1, 2, 3
@@ -338,8 +338,14 @@ class BatchOverlaps:
                 r_sel = rest[conv]
                 ci = b.convex_index[jb[r_sel]]
                 axis = np.einsum("kij,kj->ki", R[rows[r_sel]], a.axis[ia[r_sel]])
-                keep[conv] = ~cylinder_apart(centre_a[r_sel], axis, a.radius[ia[r_sel]], a.half_length[ia[r_sel]],
-                                              b.normals[ci], b.offsets[ci], b.vertices[ci])
+                if kernels.enabled():
+                    apart = cylinder_convex_apart(np.ascontiguousarray(centre_a[r_sel]), np.ascontiguousarray(axis),
+                                                  a.radius[ia[r_sel]], a.half_length[ia[r_sel]], ci.astype(np.int64),
+                                                  b.normals, b.offsets, b.vertices)
+                else:
+                    apart = cylinder_apart(centre_a[r_sel], axis, a.radius[ia[r_sel]], a.half_length[ia[r_sel]],
+                                           b.normals[ci], b.offsets[ci], b.vertices[ci])
+                keep[conv] = ~apart
             ball = (ka[rest] == _CYLINDER) & (kb[rest] == _SPHERE)  # a shaft past a latch roller
             if ball.any():
                 r_sel = rest[ball]

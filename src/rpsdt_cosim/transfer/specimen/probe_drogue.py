@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 
+from rpsdt_cosim import kernels
 from rpsdt_cosim.errors import TransferError
 from rpsdt_cosim.geometry.batch import BatchOverlaps, drogue_convex_shapes
 from rpsdt_cosim.geometry.coupling import BORE_DIAMETER_M, LATCH_X_M, latch_peak_force_per_stiffness
@@ -54,6 +55,7 @@ from rpsdt_cosim.geometry.parts import (
     drogue,
     probe_nozzle,
 )
+from rpsdt_cosim.kernels.friction import stick_slip
 from rpsdt_cosim.scenario.specimen_tables import ProbeDrogueParams as ProbeDrogueParams  # [transfer.specimen.params]
 from rpsdt_cosim.spatial import Pose, PoseBatch, Vector, Wrench
 
@@ -290,44 +292,49 @@ class ProbeDrogueContact:
             k_pair = np.where(roller, latch_stiffness_n_per_m(p), p.normal_stiffness_n_per_m)
             mu_pair = np.where(roller, 0.0, p.friction_coefficient)
             f_n = np.take(k_pair, which) * depth
-            data = np.hstack((row[:, None], Rc.reshape(-1, 9), tc, normal, point, point_p,
-                              (np.take(mu_pair, which) * f_n)[:, None])).tolist()
-            names = [pair_names[w] for w in which.tolist()]  # each contact's body pair, looked up once
-            anchors: dict[tuple[str, str], _Anchor] = start
-            new = start
-            friction: list[tuple[float, float, float]] = []
-            current = -1.0
-            for (k, r00, r01, r02, r10, r11, r12, r20, r21, r22, tx, ty, tz, nx, ny, nz, cx, cy, cz,
-                 qx, qy, qz, limit), name in zip(data, names, strict=True):
-                if k != current:  # a new row: the previous row's anchors, unless a row out of contact came between
-                    anchors = start if not advance else new if k == current + 1.0 else {}
-                    new, current = {}, k
-                anchor = anchors.get(name)
-                if anchor is None:  # first touch: the spring starts unstretched
-                    anchor = (cx, cy, cz, qx, qy, qz)
-                ax, ay, az, px, py, pz = anchor
-                # Stretch of the spring: the nozzle's material point now, relative to its drogue anchor.
-                sx = r00 * px + r01 * py + r02 * pz + tx - ax
-                sy = r10 * px + r11 * py + r12 * pz + ty - ay
-                sz = r20 * px + r21 * py + r22 * pz + tz - az
-                sn = sx * nx + sy * ny + sz * nz
-                gx, gy, gz = -k_t * (sx - sn * nx), -k_t * (sy - sn * ny), -k_t * (sz - sn * nz)
-                magnitude = math.sqrt(gx * gx + gy * gy + gz * gz)
-                if not magnitude <= limit:  # slip: re-anchor with the spring on the friction cone
-                    s = limit / magnitude
-                    gx, gy, gz = gx * s, gy * s, gz * s
-                    anchor = (cx + gx / k_t, cy + gy / k_t, cz + gz / k_t, qx, qy, qz)
-                new[name] = anchor
-                friction.append((gx, gy, gz))
+            limit = np.take(mu_pair, which) * f_n
+            if kernels.enabled():  # the same recursion, compiled, with the anchors in arrays by pair
+                friction_rows, final = self._stick_slip(row, which, Rc, tc, normal, point, point_p, limit, k_t,
+                                                        start, advance, m)
+            else:  # the reference
+                data = np.hstack((row[:, None], Rc.reshape(-1, 9), tc, normal, point, point_p,
+                                  limit[:, None])).tolist()
+                names = [pair_names[w] for w in which.tolist()]  # each contact's body pair, looked up once
+                anchors: dict[tuple[str, str], _Anchor] = start
+                new = start
+                friction: list[tuple[float, float, float]] = []
+                current = -1.0
+                for (k, r00, r01, r02, r10, r11, r12, r20, r21, r22, tx, ty, tz, nx, ny, nz, cx, cy, cz,
+                     qx, qy, qz, lim), name in zip(data, names, strict=True):
+                    if k != current:  # a new row: the previous row's anchors, unless one out of contact came between
+                        anchors = start if not advance else new if k == current + 1.0 else {}
+                        new, current = {}, k
+                    anchor = anchors.get(name)
+                    if anchor is None:  # first touch: the spring starts unstretched
+                        anchor = (cx, cy, cz, qx, qy, qz)
+                    ax, ay, az, px, py, pz = anchor
+                    # Stretch of the spring: the nozzle's material point now, relative to its drogue anchor.
+                    sx = r00 * px + r01 * py + r02 * pz + tx - ax
+                    sy = r10 * px + r11 * py + r12 * pz + ty - ay
+                    sz = r20 * px + r21 * py + r22 * pz + tz - az
+                    sn = sx * nx + sy * ny + sz * nz
+                    gx, gy, gz = -k_t * (sx - sn * nx), -k_t * (sy - sn * ny), -k_t * (sz - sn * nz)
+                    magnitude = math.sqrt(gx * gx + gy * gy + gz * gz)
+                    if not magnitude <= lim:  # slip: re-anchor with the spring on the friction cone
+                        s = lim / magnitude
+                        gx, gy, gz = gx * s, gy * s, gz * s
+                        anchor = (cx + gx / k_t, cy + gy / k_t, cz + gz / k_t, qx, qy, qz)
+                    new[name] = anchor
+                    friction.append((gx, gy, gz))
+                friction_rows = np.array(friction)
+                final = new if current == m - 1 else {}
             # Forces and moments of all contacts at once, summed per row in the contacts' order.
-            f = f_n[:, None] * normal - np.array(friction)
+            f = f_n[:, None] * normal - friction_rows
             # point x f written out (np.cross's own formula, without its axis handling overhead).
             (px_, py_, pz_), (fx_, fy_, fz_) = point.T, f.T
             torque = np.column_stack((py_ * fz_ - pz_ * fy_, pz_ * fx_ - px_ * fz_, px_ * fy_ - py_ * fx_))
             np.add.at(wrench, row, np.hstack((f, torque)))
             np.maximum.at(penetration, row, depth)
-            if current == m - 1:
-                final = new
             n_rows = 1 + int(np.count_nonzero(row[1:] != row[:-1]))  # rows in contact (row is sorted)
             for _ in range(n_rows):  # summed as the calls one by one would
                 contact_time += lab_dt_s
@@ -336,6 +343,25 @@ class ProbeDrogueContact:
                                                  for name, a in final.items()), contact_time,
                                            self._latched(R[-1], t[-1]))
         return wrench, penetration
+
+    def _stick_slip(self, row: Vector, which: Vector, Rc: Vector, tc: Vector, normal: Vector, point: Vector,
+                    point_p: Vector, limit: Vector, k_t: float, start: dict[tuple[str, str], _Anchor], advance: bool,
+                    m: int) -> tuple[Vector, dict[tuple[str, str], _Anchor]]:
+        """The reference's stick/slip loop as :func:`rpsdt_cosim.kernels.friction.stick_slip`: the friction
+        rows (n, 3) and the anchors after the motion (empty unless its last row is in contact)."""
+        names = self.batch_geometry().pair_names
+        index = {name: i for i, name in enumerate(names)}
+        anchors, valid = np.zeros((len(names), 6)), np.zeros(len(names), dtype=bool)
+        for name, a in start.items():
+            anchors[index[name]], valid[index[name]] = a, True
+        friction, new, new_valid, last = stick_slip(
+            row.astype(np.int64), which.astype(np.int64), np.ascontiguousarray(Rc.reshape(-1, 9)),
+            np.ascontiguousarray(tc), np.ascontiguousarray(normal), np.ascontiguousarray(point),
+            np.ascontiguousarray(point_p), np.ascontiguousarray(limit), float(k_t), anchors, valid, bool(advance))
+        if last != m - 1:
+            return friction, {}
+        rows = new.tolist()
+        return friction, {names[i]: tuple(rows[i]) for i in np.flatnonzero(new_valid).tolist()}
 
     def _one_contact(self, c: ContactGeometry, anchor: FrictionAnchor | None, pose_d_p: Pose,
                      pose_p_d: Pose) -> tuple[Vector, FrictionAnchor, bool]:
