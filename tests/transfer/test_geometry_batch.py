@@ -27,7 +27,7 @@ from rpsdt_cosim.geometry import parts as g
 from rpsdt_cosim.geometry.batch import BatchOverlaps, ConvexShape, drogue_convex_shapes
 from rpsdt_cosim.geometry.closed_forms import (
     cylinder_apart,
-    cylinder_sphere_apart,
+    cylinder_sphere,
     sphere_convex,
     sphere_cylinder,
     sphere_sphere,
@@ -270,8 +270,41 @@ def test_sphere_sphere_and_the_shaft_roller_bound() -> None:
     # A cylinder of radius 0.1 and half-length 1 along x: a ball beside its side, past its end, touching it.
     axis = np.tile([1.0, 0.0, 0.0], (3, 1))
     balls = np.array([[0.5, 0.25, 0.0], [1.25, 0.0, 0.0], [0.5, 0.0, 0.19]])
-    apart = cylinder_sphere_apart(np.zeros((3, 3)), axis, np.full(3, 0.1), np.ones(3), balls, np.full(3, 0.1))
-    assert apart.tolist() == [True, True, False]
+    signed, normal, pa, pb = cylinder_sphere(np.zeros((3, 3)), axis, np.full(3, 0.1), np.ones(3), balls,
+                                             np.full(3, 0.1))
+    np.testing.assert_allclose(signed, [0.05, 0.15, -0.01], atol=1e-15)
+    np.testing.assert_allclose(normal, [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]], atol=1e-15)
+    np.testing.assert_allclose(pa, [[0.5, 0.1, 0.0], [1.0, 0.0, 0.0], [0.5, 0.0, 0.1]], atol=1e-15)
+    np.testing.assert_allclose(pb, [[0.5, 0.15, 0.0], [1.15, 0.0, 0.0], [0.5, 0.0, 0.09]], atol=1e-15)
+    np.testing.assert_allclose(pa - pb, -signed[:, None] * normal, atol=1e-15)  # depth * normal when touching
+
+
+# Latched poses (tip centre in the drogue frame, orientation wxyz) where the shaft's first segment, not the
+# tip, is the deepest on a roller (found by a random search over the bore; rounded, still touching).
+SHAFT_ON_ROLLER = (([0.025213, -2.3e-05, -0.002971], [0.983867, -0.04381, 0.015455, 0.172762], "latch5"),
+                   ([0.025972, 0.003266, -0.003409], [0.985105, 0.048026, -0.120786, 0.112576], "latch6"),
+                   ([0.02575, 0.000217, 3.8e-05], [0.985266, 0.010246, -0.164706, 0.044913], "latch6"))
+
+
+def test_a_shaft_on_a_latch_roller_is_fcls_contact_without_fcl() -> None:
+    batch = BatchOverlaps(PROBE, DROGUE, SHAPES)
+    for centre, quat, roller in SHAFT_ON_ROLLER:
+        q = np.array(quat)
+        pose = Pose(np.array(centre), q / np.linalg.norm(q)) @ Pose(np.array([R_TIP, 0.0, 0.0]))
+        found = {p.body_b: p for p in batch.overlaps(pose.rotation[None], pose.position_m[None])}
+        ref = {c.body_b: c for c in g.contacts_in_b(PROBE, pose, DROGUE) if c.in_contact}
+        shaft = found[roller]
+        assert shaft.hit[0] and np.linalg.norm(shaft.point_a_m[0] - centre) > R_TIP + 1e-4  # on the shaft
+        for name, pair in found.items():
+            if not name.startswith("latch"):
+                continue
+            assert bool(pair.hit[0]) == (name in ref), name
+            if pair.hit[0]:
+                c = ref[name]
+                assert pair.depth_m[0] == pytest.approx(-c.signed_distance_m, abs=1e-12)
+                np.testing.assert_allclose(pair.normal[0], c.normal, atol=1e-6)
+                np.testing.assert_allclose(pair.point_a_m[0], c.point_a_m, atol=1e-6)
+                np.testing.assert_allclose(pair.point_b_m[0], c.point_b_m, atol=1e-6)
 
 
 def test_the_canopy_contact_is_tighter_than_fcl_on_the_exact_cone() -> None:

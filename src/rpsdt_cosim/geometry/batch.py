@@ -10,13 +10,14 @@ gives: the deepest overlapping element pair, its depth, unit normal (a -> b) and
   element bounding box of b -- the bound of :func:`.geometry._gap_bounds`, as one matrix product.
 * Closed forms (:mod:`.closed_forms`), exact to rounding, over the surviving (row, element pair) set: a
   sphere of a against a convex polytope of b (:class:`ConvexShape`: its face planes, face polygons and
-  edges), against a finite solid cylinder of b or against a sphere of b (a latch roller). fcl's GJK/EPA
-  on a ``Convex`` is good to ~1e-7 m only, which a stiff
-  contact (1e5 N/m) would turn into 0.01 N of jitter.
+  edges), against a finite solid cylinder of b or against a sphere of b (a latch roller), and a cylinder
+  of a (the shaft) against a sphere of b (a roller, pressing on it while latched: fcl's depth there is
+  the same closed form, its GJK witness points less exact, and it cost ~0.2 ms a call, hundreds of calls
+  per docked pseudostep). fcl's GJK/EPA on a ``Convex`` is good to ~1e-7 m only, which a stiff contact
+  (1e5 N/m) would turn into 0.01 N of jitter.
 * Everything else (a shaft cylinder against a canopy panel or the coupling) goes to the same fcl
   calls as :func:`.geometry._body_pair`, for the flagged rows only, after a separating-plane test
-  (the polytope's face planes and the cylinder's caps; for a sphere of b, its distance from the cylinder's
-  axis segment) has dismissed the pairs that provably do not touch.
+  (the polytope's face planes and the cylinder's caps) has dismissed the pairs that provably do not touch.
 
 fcl's ``Convex`` does not give its vertices back, so the polytopes are handed in (:func:`drogue_convex_shapes`
 rebuilds the canopy panels and checks them against the part's elements); an element without one is an
@@ -36,7 +37,7 @@ from rpsdt_cosim import kernels
 from rpsdt_cosim.geometry.closed_forms import (
     ConvexTables,
     cylinder_apart,
-    cylinder_sphere_apart,
+    cylinder_sphere,
     sphere_convex_at,
     sphere_cylinder,
     sphere_sphere,
@@ -350,8 +351,11 @@ class BatchOverlaps:
             if ball.any():
                 r_sel = rest[ball]
                 axis = np.einsum("kij,kj->ki", R[rows[r_sel]], a.axis[ia[r_sel]])
-                keep[ball] = ~cylinder_sphere_apart(centre_a[r_sel], axis, a.radius[ia[r_sel]],
-                                                    a.half_length[ia[r_sel]], b.pos[jb[r_sel]], b.radius[jb[r_sel]])
+                # Closed form (fcl's answer to ~1e-12 in depth, its GJK witnesses less exactly): no fcl call.
+                signed[r_sel], normal[r_sel], pa[r_sel], pb[r_sel] = cylinder_sphere(
+                    centre_a[r_sel], axis, a.radius[ia[r_sel]], a.half_length[ia[r_sel]], b.pos[jb[r_sel]],
+                    b.radius[jb[r_sel]])
+                keep[ball] = False
             for k in rest[keep].tolist():
                 found = self._fcl_depth(R[rows[k]], t[rows[k]], int(ia[k]), int(jb[k]))
                 if found is not None:

@@ -185,10 +185,10 @@ def sphere_sphere(centre: Vector, radius: Vector, centre_b: Vector, radius_b: Ve
             centre_b - radius_b[:, None] * normal)
 
 
-def cylinder_sphere_apart(centre: Vector, axis: Vector, cyl_radius: Vector, half_length: Vector,
-                          sphere_centre: Vector, sphere_radius: Vector) -> NDArray[np.bool_]:
-    """(K,) True where the sphere is further from the cylinder's axis segment than both radii (no overlap)."""
-    d = sphere_centre - centre
-    z = np.clip(np.einsum("ki,ki->k", d, axis), -half_length, half_length)
-    gap = d - z[:, None] * axis
-    return np.asarray(np.einsum("ki,ki->k", gap, gap) > (cyl_radius + sphere_radius) ** 2)
+def cylinder_sphere(centre: Vector, axis: Vector, cyl_radius: Vector, half_length: Vector, sphere_centre: Vector,
+                    sphere_radius: Vector) -> tuple[Vector, Vector, Vector, Vector]:
+    """Signed distance, normal (cylinder -> sphere) and witness points (cylinder's, sphere's) of K solid
+    cylinders and K spheres: :func:`sphere_cylinder` seen from the cylinder (a shaft against a latch roller)."""
+    signed, normal_sc, point_s, point_c = sphere_cylinder(sphere_centre, sphere_radius, centre, axis, cyl_radius,
+                                                          half_length)
+    return signed, -normal_sc, point_c, point_s
