@@ -115,7 +115,7 @@ def _fk_columns(robot: RobotModel, QT: Vector) -> tuple[Vector, Vector]:
     # numpy's cost here is per call, not per row, and a (m,) factor broadcasts fastest over that layout;
     # one cos and one sin for all joints, and no product with a zero.
     cos_q, sin_q = np.cos(QT), np.sin(QT) * robot._axis_signs[:, None]
-    if kernels.enabled() and robot._chain_arrays is not None:  # the same products in the same order, one compiled loop over the rows
+    if kernels.enabled() and robot._chain_arrays is not None:  # the same products in the same order, compiled
         return fk_columns(np.ascontiguousarray(cos_q), np.ascontiguousarray(sin_q), *robot._chain_arrays)
     frame = np.zeros((3, 3, m))
     chain = robot._chain
