@@ -121,9 +121,10 @@ def main(argv: list[str] | None = None) -> int:
             for variant in args.variants:
                 other = row.get(variant, {}).get("run_wall_s")
                 row.setdefault("ratio_to_kernels", {})[variant] = other / base if base and other else None
-            if "kernels" in row and "numpy" in row:
-                row["summary_rel_diff_numpy"] = _largest_relative_difference(row["kernels"]["summary"],
-                                                                             row["numpy"]["summary"])
+            for other in ("numpy", "against"):  # against: meaningful where the other tree has the same physics
+                if "kernels" in row and other in row:
+                    row[f"summary_rel_diff_{other}"] = _largest_relative_difference(row["kernels"]["summary"],
+                                                                                    row[other]["summary"])
             rows.append(row)
     print("wall = the run's own wall_time_s; ratio = variant wall / kernels wall (same machine, same call)")
     print(f"{'scenario':<16} {'variant':<8} {'status':<10} {'wall s':>8} {'process s':>9} {'pseudo':>7} "
@@ -143,9 +144,10 @@ def main(argv: list[str] | None = None) -> int:
                   f"{num(r['peak_rss_mb'], '8.0f')} {num(row['ratio_to_kernels'].get(variant), '7.2f')}")
             for line in r["stderr_tail"]:
                 print(f"    {line}")
-        if "summary_rel_diff_numpy" in row:
-            print(f"{row['scenario']:<16} summaries kernels vs numpy: largest relative difference "
-                  f"{row['summary_rel_diff_numpy']}")
+        for other in ("numpy", "against"):
+            if f"summary_rel_diff_{other}" in row:
+                print(f"{row['scenario']:<16} summaries kernels vs {other}: largest relative difference "
+                      f"{row[f'summary_rel_diff_{other}']}")
     for row in rows:
         for variant in args.variants:
             row.get(variant, {}).pop("summary", None)

@@ -16,9 +16,10 @@ import pytest
 from rpsdt_cosim import kernels
 from rpsdt_cosim.geometry import parts as g
 from rpsdt_cosim.geometry.batch import BatchOverlaps, drogue_convex_shapes
-from rpsdt_cosim.geometry.closed_forms import cylinder_apart
+from rpsdt_cosim.geometry.closed_forms import cylinder_apart, sphere_convex_at
 from rpsdt_cosim.geometry.coupling import COUPLING_DIAMETER_M
 from rpsdt_cosim.kernels.overlap import cylinder_convex_apart
+from rpsdt_cosim.kernels.overlap import sphere_convex_at as sphere_convex_kernel
 from rpsdt_cosim.spatial import Pose, quat_from_axis_angle
 from rpsdt_cosim.transfer.imperfections.joints import Backlash
 from rpsdt_cosim.transfer.robot import kinematics_batch
@@ -124,3 +125,27 @@ def test_cylinder_polytope_proofs_agree_with_the_reference() -> None:
     ref = cylinder_apart(centre, axis, radius, half, tables.normals[ci], tables.offsets[ci], tables.vertices[ci])
     assert np.array_equal(fast, ref)
     assert 0.2 * n < int(fast.sum()) < 0.95 * n  # both verdicts occur
+
+
+def test_sphere_polytope_kernel_gives_the_reference_bits() -> None:
+    lab = g.AAR_LAB_SCALE
+    drogue = g.drogue(scale=lab)
+    batch = BatchOverlaps(g.probe_nozzle(scale=lab), drogue, drogue_convex_shapes(drogue, lab))
+    tables = batch._b.tables
+    assert tables is not None
+    rng = np.random.default_rng(9)
+    n = 20000
+    ci = rng.integers(0, tables.normals.shape[0], n)
+    # Around each polytope: inside, over a face, beside an edge or a vertex, and apart.
+    verts = batch._b.vertices[ci]
+    centre = verts[np.arange(n), rng.integers(0, verts.shape[1], n)] + rng.normal(0.0, 0.004, (n, 3))
+    radius = rng.uniform(0.001, 0.012, n)
+    for only in (True, False):
+        fast = sphere_convex_kernel(centre, radius, ci.astype(np.int64), tables.normals, tables.offsets,
+                                    tables.faces_flat.reshape(*tables.normals.shape[:2], -1, 3),
+                                    tables.out_dir_flat.reshape(*tables.normals.shape[:2], -1, 3),
+                                    tables.out_lim, tables.p0, tables.d, tables.dd, only)
+        ref = sphere_convex_at(centre, radius, tables, ci, overlaps_only=only)
+        for a, b in zip(fast, ref, strict=True):
+            assert np.array_equal(a, b)
+        assert 0.1 * n < int(np.count_nonzero(ref[0] < 0.0)) < 0.9 * n  # overlapping and apart both occur

@@ -54,6 +54,7 @@ from rpsdt_cosim.geometry.parts import (
     convex_panel_vertices,
 )
 from rpsdt_cosim.kernels.overlap import cylinder_convex_apart, sphere_box_candidates
+from rpsdt_cosim.kernels.overlap import sphere_convex_at as sphere_convex_kernel
 from rpsdt_cosim.spatial import Pose, Vector
 
 _SPHERE, _CYLINDER, _CONVEX, _OTHER = 0, 1, 2, 3
@@ -383,6 +384,14 @@ class BatchOverlaps:
     def _sphere_convex(self, c: Vector, r: Vector, jb: NDArray[np.intp]) -> tuple[Vector, Vector, Vector, Vector]:
         b = self._b
         assert b.tables is not None  # jb are convex elements, so there are polytopes
+        if kernels.enabled():
+            t = b.tables
+            n_p, n_f = t.normals.shape[:2]
+            return sphere_convex_kernel(np.ascontiguousarray(c), np.ascontiguousarray(r),
+                                        b.convex_index[jb].astype(np.int64), t.normals, t.offsets,
+                                        t.faces_flat.reshape(n_p, n_f, *t.faces_flat.shape[1:]),
+                                        t.out_dir_flat.reshape(n_p, n_f, *t.out_dir_flat.shape[1:]),
+                                        t.out_lim, t.p0, t.d, t.dd, True)
         return sphere_convex_at(c, r, b.tables, b.convex_index[jb], overlaps_only=True)
 
     def _sphere_sphere(self, c: Vector, r: Vector, jb: NDArray[np.intp]) -> tuple[Vector, Vector, Vector, Vector]:
