@@ -24,6 +24,7 @@ from rpsdt_cosim.spatial import Pose, quat_from_axis_angle
 from rpsdt_cosim.transfer.imperfections.joints import Backlash
 from rpsdt_cosim.transfer.robot import kinematics_batch
 from rpsdt_cosim.transfer.robot.kinematics import RobotModel
+from rpsdt_cosim.transfer.specimen.tennis_ball import TennisBallLaw
 
 T = TypeVar("T")
 URDFS = sorted(p.stem for p in (Path(kinematics_batch.__file__).parent / "urdf").glob("*.urdf"))
@@ -149,3 +150,25 @@ def test_sphere_polytope_kernel_gives_the_reference_bits() -> None:
         for a, b in zip(fast, ref, strict=True):
             assert np.array_equal(a, b)
         assert 0.1 * n < int(np.count_nonzero(ref[0] < 0.0)) < 0.9 * n  # overlapping and apart both occur
+
+
+@pytest.mark.parametrize("lab_dt_s", [0.0, 0.012, 3.0])
+def test_tennis_ball_kernel_gives_the_reference_forces_and_memory(lab_dt_s: float) -> None:
+    rng = np.random.default_rng(int(lab_dt_s * 1000))
+    # Loading, unloading, reloading past the reversal, leaving contact and touching again, in pieces.
+    t = np.linspace(0.0, 6.0 * np.pi, 1500)
+    path = 0.03 * np.sin(t) + 0.02 * np.sin(2.7 * t) + rng.normal(0.0, 5e-4, t.size)
+    pieces = np.split(path, [1, 251, 502, 900, 901, 1300])
+
+    def run() -> tuple[list[float], list[dict[str, object]]]:
+        law = TennisBallLaw()
+        forces, states = [], []
+        for piece in pieces:
+            forces += law.force_path(piece.tolist(), lab_dt_s)
+            states.append(law.state().to_dict())
+        return forces, states
+
+    (f_on, s_on), (f_off, s_off) = both(run)
+    assert f_on == f_off and s_on == s_off
+    assert max(f_on) > 100.0 and min(f_on) == 0.0  # contact and its loss both happened
+    assert len({s["branch"] for s in s_on}) >= 2  # the pieces end on different curves of the law

@@ -70,7 +70,11 @@ from dataclasses import asdict, dataclass, field
 from enum import IntEnum
 from typing import Any
 
+import numpy as np
+
+from rpsdt_cosim import kernels
 from rpsdt_cosim.errors import TransferError
+from rpsdt_cosim.kernels.tennis_ball import force_path as compiled_force_path
 
 # [transfer.specimen.params] of a tennis ball, declared with units and bounds in the scenario layer
 from rpsdt_cosim.scenario.specimen_tables import CreepUnit as CreepUnit
@@ -186,6 +190,10 @@ class TennisBallLaw:
                                   p.unloading_exponent)
         k_knee = (p.k_initial_n_per_m - p.k_linear_n_per_m) * p.knee_m
         exp, isfinite = math.exp, math.isfinite
+        if kernels.enabled() and len(deltas_m):
+            path = np.asarray(deltas_m, dtype=float)
+            if bool(np.all(np.isfinite(path))):  # else the reference below names the bad compression
+                return self._force_path_compiled(path, lab_dt_s, k_knee)
 
         def skeleton(d: float) -> float:  # skeleton_force_n, term for term, on local floats
             if d <= 0.0:
@@ -250,6 +258,25 @@ class TennisBallLaw:
         if out:
             self._state = TennisBallState(Branch(branch), d_prev, f_prev, rev_d, rev_f, anc_d, anc_f, tuple(phi),
                                           lab_time)
+        return out
+
+    def _force_path_compiled(self, path: np.ndarray, lab_dt_s: float, k_knee: float) -> list[float]:
+        """:meth:`force_path` through :func:`rpsdt_cosim.kernels.tennis_ball.force_path` (the same bits)."""
+        p, s = self.params, self._state
+        law = np.array([p.k_linear_n_per_m, p.knee_m, p.linear_limit_m, p.k_stiffening_n_per_m3,
+                        p.unloading_exponent, k_knee, p.creep_reference_force_n])
+        memory = np.array([float(int(s.branch)), s.delta_m, s.force_ri_n, s.reversal_delta_m, s.reversal_force_n,
+                           s.anchor_delta_m, s.anchor_force_n, s.lab_time_s, lab_dt_s])
+        exp = math.exp
+        forces, m, phi = compiled_force_path(
+            path, law, lab_dt_s != 0.0 and bool(p.creep), np.array([u.phi_inf for u in p.creep], dtype=float),
+            np.array([exp(-lab_dt_s / u.tau_s) for u in p.creep], dtype=float),
+            np.array([exp(-lab_dt_s / u.tau_recovery_s) for u in p.creep], dtype=float), memory,
+            np.array(s.creep_phi, dtype=float))
+        v = m.tolist()
+        self._state = TennisBallState(Branch(int(v[0])), v[1], v[2], v[3], v[4], v[5], v[6], tuple(phi.tolist()),
+                                      v[7])
+        out: list[float] = forces.tolist()
         return out
 
     def state(self) -> TennisBallState:
