@@ -39,7 +39,8 @@ try:
     code = main(sys.argv[1:])
 except SystemExit as exc:
     code = exc.code if isinstance(exc.code, int) else 1
-print("BENCH " + json.dumps({"exit": code, "max_rss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
+use = resource.getrusage(resource.RUSAGE_SELF)
+print("BENCH " + json.dumps({"exit": code, "max_rss_kb": use.ru_maxrss, "cpu_s": use.ru_utime + use.ru_stime}))
 """
 
 
@@ -54,14 +55,15 @@ def _run(tree: Path, scenario: str, overrides: list[str], out_dir: Path, env_ext
     proc = subprocess.run([sys.executable, "-c", _DRIVER, *args], capture_output=True, text=True, cwd=tree,
                           env=env, check=False)
     wall = time.perf_counter() - t0
-    report: dict[str, Any] = {"exit": proc.returncode, "max_rss_kb": None}
+    report: dict[str, Any] = {"exit": proc.returncode, "max_rss_kb": None, "cpu_s": None}
     for line in proc.stdout.splitlines():
         if line.startswith("BENCH "):
             report = json.loads(line[6:])
     summary_file = out_dir / "summary.json"
     summary = json.loads(summary_file.read_text()) if summary_file.exists() else {}
     return {"exit": report["exit"], "status": summary.get("status", "no summary"), "process_wall_s": wall,
-            "run_wall_s": summary.get("wall_time_s"), "n_pseudo_steps": summary.get("n_pseudo_steps"),
+            "run_wall_s": summary.get("wall_time_s"), "process_cpu_s": report["cpu_s"],
+            "n_pseudo_steps": summary.get("n_pseudo_steps"),
             "lab_time_s": summary.get("estimated_lab_time_s"),
             "peak_rss_mb": None if report["max_rss_kb"] is None else report["max_rss_kb"] / 1024.0,
             "summary": {k: v for k, v in summary.items() if k != "wall_time_s"},
@@ -117,18 +119,20 @@ def main(argv: list[str] | None = None) -> int:
                 row[variant] = _run(tree, scenario, args.overrides, Path(tmp) / f"{scenario}-{variant}", env)
                 print(f"  {scenario} {variant}: {row[variant]['status']} in {row[variant]['run_wall_s']} s",
                       file=sys.stderr)
-            base = row.get("kernels", {}).get("run_wall_s")
-            for variant in args.variants:
-                other = row.get(variant, {}).get("run_wall_s")
-                row.setdefault("ratio_to_kernels", {})[variant] = other / base if base and other else None
+            for key, name in (("run_wall_s", "ratio_to_kernels"), ("process_cpu_s", "cpu_ratio_to_kernels")):
+                base = row.get("kernels", {}).get(key)
+                for variant in args.variants:
+                    other = row.get(variant, {}).get(key)
+                    row.setdefault(name, {})[variant] = other / base if base and other else None
             for other in ("numpy", "against"):  # against: meaningful where the other tree has the same physics
                 if "kernels" in row and other in row:
                     row[f"summary_rel_diff_{other}"] = _largest_relative_difference(row["kernels"]["summary"],
                                                                                     row[other]["summary"])
             rows.append(row)
-    print("wall = the run's own wall_time_s; ratio = variant wall / kernels wall (same machine, same call)")
-    print(f"{'scenario':<16} {'variant':<8} {'status':<10} {'wall s':>8} {'process s':>9} {'pseudo':>7} "
-          f"{'lab/wall':>9} {'peak MB':>8} {'ratio':>7}")
+    print("wall = the run's own wall_time_s; cpu = the process's user + system time (steadier on a shared "
+          "machine); ratios = variant / kernels, same machine, same call")
+    print(f"{'scenario':<22} {'variant':<8} {'status':<10} {'wall s':>8} {'cpu s':>8} {'pseudo':>7} "
+          f"{'lab/wall':>9} {'peak MB':>8} {'wall x':>7} {'cpu x':>7}")
 
     def num(value: Any, fmt: str) -> str:
         return format(value, fmt) if isinstance(value, int | float) else "-"
@@ -139,14 +143,15 @@ def main(argv: list[str] | None = None) -> int:
             if r is None:
                 continue
             lab_wall = r["lab_time_s"] / r["run_wall_s"] if r["lab_time_s"] and r["run_wall_s"] else None
-            print(f"{row['scenario']:<16} {variant:<8} {r['status']:<10} {num(r['run_wall_s'], '8.2f')} "
-                  f"{num(r['process_wall_s'], '9.2f')} {num(r['n_pseudo_steps'], '7d')} {num(lab_wall, '9.0f')} "
-                  f"{num(r['peak_rss_mb'], '8.0f')} {num(row['ratio_to_kernels'].get(variant), '7.2f')}")
+            print(f"{row['scenario']:<22} {variant:<8} {r['status']:<10} {num(r['run_wall_s'], '8.2f')} "
+                  f"{num(r['process_cpu_s'], '8.2f')} {num(r['n_pseudo_steps'], '7d')} {num(lab_wall, '9.0f')} "
+                  f"{num(r['peak_rss_mb'], '8.0f')} {num(row['ratio_to_kernels'].get(variant), '7.2f')} "
+                  f"{num(row['cpu_ratio_to_kernels'].get(variant), '7.2f')}")
             for line in r["stderr_tail"]:
                 print(f"    {line}")
         for other in ("numpy", "against"):
             if f"summary_rel_diff_{other}" in row:
-                print(f"{row['scenario']:<16} summaries kernels vs {other}: largest relative difference "
+                print(f"{row['scenario']:<22} summaries kernels vs {other}: largest relative difference "
                       f"{row[f'summary_rel_diff_{other}']}")
     for row in rows:
         for variant in args.variants:
