@@ -1,0 +1,109 @@
+"""Each compiled kernel against its numpy reference on one motion's worth of work (251 controller cycles).
+
+Both paths run in this process on the same inputs, the fastest of ``--repeats`` timings counting (the
+minimum is the least disturbed by other load on the machine); the ratio is reference / kernel. The inputs:
+the KUKA's and the IRB 120's forward kinematics at 251 configurations (the nominal chain, and the
+calibrated "true" chain of the error budget, whose placements are all rotated), the backlash play
+operator on 251 x 6 motor angles, the tennis ball's law along 251 compressions, and the probe-drogue
+geometry of 251 poses with the tip on the canopy (the drop test's and the AAR's pseudostep inner loops).
+
+    python3 benchmarks/kernels.py [--repeats N] [--out FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from _report import write_report  # benchmarks/_report.py, beside this script
+
+from rpsdt_cosim import kernels
+from rpsdt_cosim.geometry import parts as g
+from rpsdt_cosim.geometry.batch import BatchOverlaps, drogue_convex_shapes
+from rpsdt_cosim.spatial import Pose, quat_from_axis_angle
+from rpsdt_cosim.transfer.imperfections.calibration import perturbed_robot
+from rpsdt_cosim.transfer.imperfections.joints import Backlash
+from rpsdt_cosim.transfer.robot import kinematics_batch
+from rpsdt_cosim.transfer.robot.kinematics import RobotModel
+from rpsdt_cosim.transfer.specimen.tennis_ball import TennisBallLaw
+
+ROOT = Path(__file__).resolve().parents[1]
+CYCLES = 251
+
+
+def _best(fn: Callable[[], object], repeats: int) -> float:
+    fn()  # compiled (or cached) before timing
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def _cases() -> dict[str, Callable[[], object]]:
+    rng = np.random.default_rng(1)
+    cases: dict[str, Callable[[], object]] = {}
+    for name in ("kuka_kr5_sixx_r650", "abb_irb120"):
+        robot = RobotModel.load(name)
+        q = robot.q_home + rng.normal(0.0, 0.01, (CYCLES, robot.n_joints))
+        cases[f"fk {name} nominal"] = lambda r=robot, q=q: kinematics_batch.fk_batch(r, q)
+        true = perturbed_robot(robot, np.random.default_rng(2), 1e-4, 1e-4)
+        cases[f"fk {name} calibrated"] = lambda r=true, q=q: kinematics_batch.fk_batch(r, q)
+    motor = 2e-3 * np.sin(np.linspace(0.0, 6.0, CYCLES))[:, None] * np.ones(6)
+    cases["backlash 6 joints"] = lambda: Backlash(np.full(6, 1e-3), motor[0]).apply(motor)
+    deltas = (0.03 * np.sin(np.linspace(0.0, 3.0, CYCLES))).tolist()
+    cases["tennis ball law"] = lambda: TennisBallLaw().force_path(deltas, 0.012)
+    lab = g.AAR_LAB_SCALE
+    probe, drogue = g.probe_nozzle(scale=lab), g.drogue(scale=lab)
+    batch = BatchOverlaps(probe, drogue, drogue_convex_shapes(drogue, lab))
+    alpha = g.canopy_half_angle_rad()
+    normal = np.array([np.sin(alpha), 0.0, -np.cos(alpha)])
+    r_tip = 0.5 * g.NOZZLE_TIP_DIAMETER_M * lab
+    poses = []
+    for k in range(CYCLES):
+        f = 0.5 + 0.2 * k / CYCLES
+        depth, r_c = g.CANOPY_DEPTH_M * lab, 0.5 * 0.25 * lab
+        r_rim = 0.5 * g.CANOPY_RIM_DIAMETER_M * lab
+        surface = np.array([-f * depth, 0.0, -(r_c + (r_rim - r_c) * f)])
+        centre = surface - (r_tip - 5e-4) * normal
+        poses.append(Pose(centre, quat_from_axis_angle(np.array([0.0, 1.0, 0.0]), 0.05)) @ Pose(
+            np.array([r_tip, 0.0, 0.0])))
+    R = np.array([p.rotation for p in poses])
+    t = np.array([p.position_m for p in poses])
+    cases["probe-drogue overlaps (canopy)"] = lambda: batch.overlaps_stacked(R, t)
+    return cases
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "kernels.json")
+    args = parser.parse_args(argv)
+    if not kernels.enabled():
+        raise SystemExit("the kernels are off (numba missing or RPSDT_COSIM_KERNELS=0): nothing to compare")
+    rows: list[dict[str, Any]] = []
+    for name, fn in _cases().items():
+        fast = _best(fn, args.repeats)
+        previous = kernels.set_enabled(False)
+        try:
+            ref = _best(fn, args.repeats)
+        finally:
+            kernels.set_enabled(previous)
+        rows.append({"case": name, "kernel_us": 1e6 * fast, "numpy_us": 1e6 * ref, "speedup": ref / fast,
+                     "kernel_us_per_cycle": 1e6 * fast / CYCLES})
+    print(f"one motion of {CYCLES} cycles, fastest of {args.repeats}; speed-up = numpy / kernel")
+    print(f"{'case':<36} {'kernel us':>10} {'numpy us':>10} {'speed-up':>9} {'us/cycle':>9}")
+    for r in rows:
+        print(f"{r['case']:<36} {r['kernel_us']:10.1f} {r['numpy_us']:10.1f} {r['speedup']:9.1f} "
+              f"{r['kernel_us_per_cycle']:9.3f}")
+    write_report(args.out, "kernels", cycles=CYCLES, repeats=args.repeats, results=rows)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
