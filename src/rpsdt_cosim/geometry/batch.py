@@ -10,13 +10,14 @@ gives: the deepest overlapping element pair, its depth, unit normal (a -> b) and
   element bounding box of b -- the bound of :func:`.geometry._gap_bounds`, as one matrix product.
 * Closed forms (:mod:`.closed_forms`), exact to rounding, over the surviving (row, element pair) set: a
   sphere of a against a convex polytope of b (:class:`ConvexShape`: its face planes, face polygons and
-  edges), against a finite solid cylinder of b or against a sphere of b (a latch roller). fcl's GJK/EPA
-  on a ``Convex`` is good to ~1e-7 m only, which a stiff
-  contact (1e5 N/m) would turn into 0.01 N of jitter.
+  edges), against a finite solid cylinder of b or against a sphere of b (a latch roller), and a cylinder
+  of a (the shaft) against a sphere of b (a roller, pressing on it while latched: fcl's depth there is
+  the same closed form, its GJK witness points less exact, and it cost ~0.2 ms a call, hundreds of calls
+  per docked pseudostep). fcl's GJK/EPA on a ``Convex`` is good to ~1e-7 m only, which a stiff contact
+  (1e5 N/m) would turn into 0.01 N of jitter.
 * Everything else (a shaft cylinder against a canopy panel or the coupling) goes to the same fcl
   calls as :func:`.geometry._body_pair`, for the flagged rows only, after a separating-plane test
-  (the polytope's face planes and the cylinder's caps; for a sphere of b, its distance from the cylinder's
-  axis segment) has dismissed the pairs that provably do not touch.
+  (the polytope's face planes and the cylinder's caps) has dismissed the pairs that provably do not touch.
 
 fcl's ``Convex`` does not give its vertices back, so the polytopes are handed in (:func:`drogue_convex_shapes`
 rebuilds the canopy panels and checks them against the part's elements); an element without one is an
@@ -32,10 +33,11 @@ import fcl
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rpsdt_cosim import kernels
 from rpsdt_cosim.geometry.closed_forms import (
     ConvexTables,
     cylinder_apart,
-    cylinder_sphere_apart,
+    cylinder_sphere,
     sphere_convex_at,
     sphere_cylinder,
     sphere_sphere,
@@ -51,6 +53,8 @@ from rpsdt_cosim.geometry.parts import (
     convex_element,
     convex_panel_vertices,
 )
+from rpsdt_cosim.kernels.overlap import cylinder_convex_apart, sphere_box_candidates
+from rpsdt_cosim.kernels.overlap import sphere_convex_at as sphere_convex_kernel
 from rpsdt_cosim.spatial import Pose, Vector
 
 _SPHERE, _CYLINDER, _CONVEX, _OTHER = 0, 1, 2, 3
@@ -274,8 +278,7 @@ class BatchOverlaps:
         m, na = len(t), len(a.sphere_r)
         # (m, na, 3) a's bounding spheres in b; a batched matmul is several times faster than einsum here.
         sc = (R @ self._sphere_c_t).transpose(0, 2, 1) + t[:, None, :]
-        flat = sc.reshape(-1, 3)
-        r_flat = np.tile(a.sphere_r, m)
+        flat = np.ascontiguousarray(sc.reshape(-1, 3))
         # Whole-motion pre-cull: a box around each sphere centre's path (half-diagonal `spread`) passes b's
         # slab wherever a row does (|x . axis - mid . axis| <= |x - mid|); a motion of one pseudostep
         # leaves a few of b's elements, and the rows are tested against those only. Conservative (the
@@ -287,26 +290,32 @@ class BatchOverlaps:
             margin = 1e-12 * (1.0 + float(np.abs(mid).max()) + float(np.abs(self._thin_c).max()))
             reach = np.abs(mid @ self._thin_axes - self._thin_c) <= self._slab_reach + (spread[:, None] + margin)
             cols = np.flatnonzero(reach.any(axis=0))
-        if len(cols):
-            slab = flat @ self._thin_axes[:, cols]  # |x . axis - c| <= half + r, in place (few temporaries)
-            slab -= self._thin_c[cols]
-            np.abs(slab, out=slab)
-            # Flat indices and divmod: np.nonzero of a 2-D mask is several times slower.
-            fa, j_sub = np.divmod(np.flatnonzero(slab.reshape(m, na, -1) <= self._slab_reach[:, cols]), len(cols))
-            jb = cols[j_sub]
-        else:
-            fa = jb = np.zeros(0, dtype=np.intp)
-        # The bound of _gap_bounds on the survivors: sphere to box, <= 0 (compared squared). np.take gathers
-        # faster than fancy indexing; the box-frame product is written out (einsum is slow on a 3-axis).
-        fk = np.take(flat, fa, axis=0)
-        rel = fk - np.take(b.box_c, jb, axis=0)
-        ax = np.take(b.box_axes, jb, axis=0)
-        local = rel[:, 0:1] * ax[:, 0] + rel[:, 1:2] * ax[:, 1] + rel[:, 2:3] * ax[:, 2]
-        excess = np.abs(local, out=local)
-        excess -= np.take(b.box_half, jb, axis=0)
-        np.maximum(excess, 0.0, out=excess)
-        near = np.einsum("kl,kl->k", excess, excess) <= np.take(r_flat, fa) ** 2
-        fa, jb = fa[near], jb[near]
+        if kernels.enabled():  # the same candidates in the same order, one compiled pass
+            fa, jb = sphere_box_candidates(flat, na, a.sphere_r, self._thin_axes, self._thin_c, self._slab_reach,
+                                           cols.astype(np.int64), b.box_c, b.box_axes, b.box_half)
+            fk_near = np.take(flat, fa, axis=0)
+        else:  # the numpy reference
+            if len(cols):
+                slab = flat @ self._thin_axes[:, cols]  # |x . axis - c| <= half + r, in place (few temporaries)
+                slab -= self._thin_c[cols]
+                np.abs(slab, out=slab)
+                # Flat indices and divmod: np.nonzero of a 2-D mask is several times slower.
+                fa, j_sub = np.divmod(np.flatnonzero(slab.reshape(m, na, -1) <= self._slab_reach[:, cols]), len(cols))
+                jb = cols[j_sub]
+            else:
+                fa = jb = np.zeros(0, dtype=np.intp)
+            # The bound of _gap_bounds on the survivors: sphere to box, <= 0 (compared squared). np.take gathers
+            # faster than fancy indexing; the box-frame product is written out (einsum is slow on a 3-axis).
+            fk = np.take(flat, fa, axis=0)
+            rel = fk - np.take(b.box_c, jb, axis=0)
+            ax = np.take(b.box_axes, jb, axis=0)
+            local = rel[:, 0:1] * ax[:, 0] + rel[:, 1:2] * ax[:, 1] + rel[:, 2:3] * ax[:, 2]
+            excess = np.abs(local, out=local)
+            excess -= np.take(b.box_half, jb, axis=0)
+            np.maximum(excess, 0.0, out=excess)
+            near = np.einsum("kl,kl->k", excess, excess) <= np.take(np.tile(a.sphere_r, m), fa) ** 2
+            fa, jb = fa[near], jb[near]
+            fk_near = fk[near]
         rows, ia = np.divmod(fa, na)
         n_cand = len(rows)
         signed = np.full(n_cand, np.inf)
@@ -315,7 +324,7 @@ class BatchOverlaps:
         fcl_pairs = np.zeros(n_cand, dtype=bool)
         ka, kb = a.kind[ia], b.kind[jb]
         # Element origins of a in b: the bounding-sphere centres already placed, when they are the origins.
-        centre_a = (fk[near] if self._centres_are_origins
+        centre_a = (fk_near if self._centres_are_origins
                     else np.einsum("kij,kj->ki", R[rows], a.pos[ia]) + t[rows])
         sph = ka == _SPHERE
         for mask, fn in ((sph & (kb == _CONVEX), self._sphere_convex), (sph & (kb == _CYLINDER), self._sphere_cyl),
@@ -331,14 +340,23 @@ class BatchOverlaps:
                 r_sel = rest[conv]
                 ci = b.convex_index[jb[r_sel]]
                 axis = np.einsum("kij,kj->ki", R[rows[r_sel]], a.axis[ia[r_sel]])
-                keep[conv] = ~cylinder_apart(centre_a[r_sel], axis, a.radius[ia[r_sel]], a.half_length[ia[r_sel]],
-                                              b.normals[ci], b.offsets[ci], b.vertices[ci])
+                if kernels.enabled():
+                    apart = cylinder_convex_apart(np.ascontiguousarray(centre_a[r_sel]), np.ascontiguousarray(axis),
+                                                  a.radius[ia[r_sel]], a.half_length[ia[r_sel]], ci.astype(np.int64),
+                                                  b.normals, b.offsets, b.vertices)
+                else:
+                    apart = cylinder_apart(centre_a[r_sel], axis, a.radius[ia[r_sel]], a.half_length[ia[r_sel]],
+                                           b.normals[ci], b.offsets[ci], b.vertices[ci])
+                keep[conv] = ~apart
             ball = (ka[rest] == _CYLINDER) & (kb[rest] == _SPHERE)  # a shaft past a latch roller
             if ball.any():
                 r_sel = rest[ball]
                 axis = np.einsum("kij,kj->ki", R[rows[r_sel]], a.axis[ia[r_sel]])
-                keep[ball] = ~cylinder_sphere_apart(centre_a[r_sel], axis, a.radius[ia[r_sel]],
-                                                    a.half_length[ia[r_sel]], b.pos[jb[r_sel]], b.radius[jb[r_sel]])
+                # Closed form (fcl's answer to ~1e-12 in depth, its GJK witnesses less exactly): no fcl call.
+                signed[r_sel], normal[r_sel], pa[r_sel], pb[r_sel] = cylinder_sphere(
+                    centre_a[r_sel], axis, a.radius[ia[r_sel]], a.half_length[ia[r_sel]], b.pos[jb[r_sel]],
+                    b.radius[jb[r_sel]])
+                keep[ball] = False
             for k in rest[keep].tolist():
                 found = self._fcl_depth(R[rows[k]], t[rows[k]], int(ia[k]), int(jb[k]))
                 if found is not None:
@@ -366,6 +384,14 @@ class BatchOverlaps:
     def _sphere_convex(self, c: Vector, r: Vector, jb: NDArray[np.intp]) -> tuple[Vector, Vector, Vector, Vector]:
         b = self._b
         assert b.tables is not None  # jb are convex elements, so there are polytopes
+        if kernels.enabled():
+            t = b.tables
+            n_p, n_f = t.normals.shape[:2]
+            return sphere_convex_kernel(np.ascontiguousarray(c), np.ascontiguousarray(r),
+                                        b.convex_index[jb].astype(np.int64), t.normals, t.offsets,
+                                        t.faces_flat.reshape(n_p, n_f, *t.faces_flat.shape[1:]),
+                                        t.out_dir_flat.reshape(n_p, n_f, *t.out_dir_flat.shape[1:]),
+                                        t.out_lim, t.p0, t.d, t.dd, True)
         return sphere_convex_at(c, r, b.tables, b.convex_index[jb], overlaps_only=True)
 
     def _sphere_sphere(self, c: Vector, r: Vector, jb: NDArray[np.intp]) -> tuple[Vector, Vector, Vector, Vector]:
