@@ -132,7 +132,7 @@ class PseudostepState:
         plan, tcp_lab = lab_parts.plan(p, self.q_cmd, targets, duration_s)
         verdict = p.sslc.begin_pseudostep(tcp_lab, self.lab_time_s)
         if not verdict.ok:
-            raise SafetyStop(f"SSLC refused the motion before it started: {verdict.message}")
+            raise SafetyStop(verdict.stop_message("the motion was refused before it started"))
         cfg = p.cfg
         motion = Motion(plan, cfg.cycles_for(p.timing.t_s_s), cfg.settle_gain_k / cfg.compensation_time_constant_s,
                         p.sensor.params.window_samples, lab_parts.samples_per_cycle(p), self.lab_time_s)
@@ -141,7 +141,7 @@ class PseudostepState:
         self.q_cmd = np.array(plan.q_ref[-1])
         self.q_meas = outcome.q_meas_rad
         if outcome.stopped:
-            raise SafetyStop(f"SSLC safe stop at lab time {self.lab_time_s:.3f} s: {outcome.stopped}")
+            raise SafetyStop(outcome.stopped)  # the supervisor's verdict text, built once (transfer.sslc)
         p.sslc.settled(self.lab_time_s)
         return outcome
 

@@ -36,7 +36,7 @@ from rpsdt_cosim.transfer.emulated import EmulatedTransfer
 from rpsdt_cosim.transfer.ideal import IdealTransfer
 from rpsdt_cosim.transfer.robot import CartesianP2P, JointMotionPlan, plan_joint_motion
 from rpsdt_cosim.transfer.specimen.lab_specimen import ContactSample
-from rpsdt_cosim.transfer.sslc import SslcState
+from rpsdt_cosim.transfer.sslc import SslcState, safe_stop_message
 
 #: Speed of the move to the test's start pose before the clock starts (m/s), as the PsD repositioning.
 APPROACH_SPEED_M_S = 0.05
@@ -169,7 +169,7 @@ class EmulatedRealtimeLab:
         for i, row in enumerate(block):
             verdict = t.sslc.check_sample(Wrench.from_array(row), t_abs - h + (i + 1) * period)
             if not verdict.ok:
-                self._stop_message = verdict.message
+                self._stop_message = verdict.stop_message("real-time test")
                 return False
         return True
 
@@ -179,8 +179,7 @@ class EmulatedRealtimeLab:
         verdict = t.sslc.check_motion_allowed(list(targets.values()), self.lab_time_s)
         if not verdict.ok:
             t.sslc.transition(SslcState.SAFE_STOP, verdict.message, self.lab_time_s)
-            raise SafetyStop(f"SSLC safe stop at lab time {self.lab_time_s:.3f} s: the demand leaves the "
-                             f"workspace ({verdict.message})")
+            raise SafetyStop(verdict.stop_message("the real-time demand leaves the workspace"))
         q_target = self._q_demand.copy()
         for r in t.robots:
             try:
@@ -190,7 +189,7 @@ class EmulatedRealtimeLab:
                 # A demand the robot cannot follow is where an unstable test goes: the supervisor stops it.
                 reason = f"the demand cannot be followed: {exc}"
                 t.sslc.transition(SslcState.SAFE_STOP, reason, self.lab_time_s)
-                raise SafetyStop(f"SSLC safe stop at lab time {self.lab_time_s:.3f} s: {reason}") from exc
+                raise SafetyStop(safe_stop_message(self.lab_time_s, reason, "real-time test")) from exc
         self._q_demand = q_target
         snap = t.controller.state()
         pending = np.array(snap["pending_commands_rad_s"], dtype=float).reshape(-1, self.cfg.n_joints)
@@ -198,7 +197,7 @@ class EmulatedRealtimeLab:
                   + h * pending.sum(axis=0))
         result = t.controller.execute(_OneCycle(q_rest, q_target, h), 0.0, self._on_cycle)
         if result.stopped_early:
-            raise SafetyStop(f"SSLC safe stop during the real-time test: {self._stop_message}")
+            raise SafetyStop(self._stop_message)
         if self._last is None:
             raise TransferError("the controller ran no cycle")
         sample, block, pose_a, pose_b = self._last

@@ -41,7 +41,7 @@ from rpsdt_cosim.transfer.robot import CartesianP2P, JointMotionPlan, RobotModel
 from rpsdt_cosim.transfer.sensor import FtSensor
 from rpsdt_cosim.transfer.setup import LabSetup
 from rpsdt_cosim.transfer.specimen.lab_specimen import LabSpecimen
-from rpsdt_cosim.transfer.sslc import Sslc, SslcState
+from rpsdt_cosim.transfer.sslc import Sslc, SslcState, safe_stop_message
 
 #: Speed of a repositioning move (standoff, retract) when it is longer than t_exc allows (m/s).
 REPOSITION_SPEED_M_S = 0.05
@@ -191,7 +191,7 @@ class EmulatedTransfer:
         self._rel_target = targets["a"].inverse() @ targets["b"]
         verdict = self.sslc.begin_pseudostep(tcp_lab, self._lab_time_s)
         if not verdict.ok:
-            raise SafetyStop(f"SSLC refused the motion before it started: {verdict.message}")
+            raise SafetyStop(verdict.stop_message("the motion was refused before it started"))
         self._t0_lab = self._lab_time_s - self.controller.t_lab_s
         monitor: _MotionMonitor | _BatchMonitor
         if self.vectorised:
@@ -206,7 +206,7 @@ class EmulatedTransfer:
         if tau.size:
             self._loads.record(self._lab_time_s, tau, tau[-1], {})
         if result.stopped_early:
-            raise SafetyStop(f"SSLC safe stop at lab time {self._lab_time_s:.3f} s: {self._stop_message}")
+            raise SafetyStop(self._stop_message or safe_stop_message(self._lab_time_s, "the motion stopped early"))
         self.sslc.settled(self._lab_time_s)
         return result, monitor
 

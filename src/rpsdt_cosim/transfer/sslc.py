@@ -69,6 +69,20 @@ LEGAL_TRANSITIONS: Mapping[SslcState, frozenset[SslcState]] = {
 _STOPPED = frozenset({_S.SAFE_STOP, _S.FAULT})
 
 
+#: What a safe stop tells its user to do next (a command-line user: no call into this module).
+SAFE_STOP_ADVICE = ("check the specimen and the demanded pose, then rerun the test (or resume it from its last "
+                    "checkpoint)")
+
+
+def safe_stop_message(t_lab_s: float, reason: str, context: str = "") -> str:
+    """The one text of a safe stop, wherever it is raised (in-process lab, lab mode, real-time test).
+
+    The prefix and the lab time appear once: callers raise the SSLC's verdict text as it is.
+    """
+    where = f" ({context})" if context else ""
+    return f"SSLC safe stop at lab time {t_lab_s:.4f} s{where}: {reason}; {SAFE_STOP_ADVICE}"
+
+
 @dataclass(frozen=True, slots=True)
 class SafetyVerdict:
     """Whether the robot may go on; if not, which limit stopped it, with the value and lab time.
@@ -95,16 +109,25 @@ class SafetyVerdict:
     unit: str = ""
 
     @property
+    def reason(self) -> str:
+        """What was violated, with the value and its limit (``limit`` alone for a stop without a value)."""
+        if not self.unit:
+            return self.limit
+        return f"{self.limit} {self.value:.6g} {self.unit} is beyond its limit {self.threshold:.6g} {self.unit}"
+
+    @property
     def message(self) -> str:
         if self.ok:
             return f"within SSLC limits at lab time {self.t_lab_s:.4f} s"
-        if not self.unit:
-            return f"SSLC stopped the test at lab time {self.t_lab_s:.4f} s: {self.limit}"
-        return (
-            f"SSLC safe stop at lab time {self.t_lab_s:.4f} s: {self.limit} {self.value:.6g} {self.unit} "
-            f"is beyond its limit {self.threshold:.6g} {self.unit}; check the specimen and the demanded "
-            f"pose, then rerun the test (or resume it from its last checkpoint)"
-        )
+        return self.stop_message()
+
+    def stop_message(self, context: str = "") -> str:
+        """:attr:`message` of a stop, with where it happened if ``context`` says (``"before the motion
+        started"``)."""
+        if not self.unit:  # a stop asked for or a fault: no limit, no advice about the specimen
+            where = f" ({context})" if context else ""
+            return f"SSLC stopped the test at lab time {self.t_lab_s:.4f} s{where}: {self.limit}"
+        return safe_stop_message(self.t_lab_s, self.reason, context)
 
     def raise_if_stopped(self) -> None:
         """Raise ``SafetyStop`` with :attr:`message` unless ``ok``."""
