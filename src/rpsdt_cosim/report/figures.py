@@ -66,10 +66,12 @@ def droptest_figures(history: RunHistory, z_series: np.ndarray, out_dir: Path,
             tc = np.linspace(0.0, first.end_s - first.start_s + margin, 400)
             ax.plot(tc * 1e3, spring.force(tc), "k--", lw=1.0,
                     label=f"closed form (k = {spring.k:g} N/m, impact {abs(spring.v_impact):.3f} m/s)")
-        if reference is not None:
-            rsel = (reference.t_s >= first.start_s - 3 * margin) & (reference.t_s <= first.end_s + 5 * margin)
-            ax.plot((reference.t_s[rsel] - first.start_s) * 1e3, reference.force_n[rsel],
-                    label=f"{reference.label.split(' (')[0]} (m * z'' from tracking, running mean)")
+        if reference is not None and sc is not None:  # the filmed force, its peak = the summary's key
+            from rpsdt_cosim.report.first_impact import draw_reference
+
+            draw_reference(ax, first.start_s, (first.start_s - 3 * margin, first.end_s + 5 * margin),
+                           reference.t_s, reference.z_m, reference.force_n,
+                           float(sc.bodies[sc.body_a].dimensions_m[0]), reference.label.split(" (")[0])
     finish(ax, "time from first touch (ms)", "contact force (N)", "(b) contact force on first impact")
     save(fig, out_dir / "fig7b_first_impact_force.png", 130, written)
 
