@@ -270,6 +270,7 @@ def _build_and_run(run: _Run, sc: Scenario, out_dir: Path, segment: int, resume:
         if sc.checkpoint_every:
             _check_checkpointable(sc, run.subs)
         run.transfer = transfer = build_transfer_for(sc)
+        log.attach_lab(transfer)  # an emulated lab's robots in the scene, their joints on /lab/joints
         saver = (_checkpoint_writer(sc, out_dir, segment, run.recorder, run.subs, transfer)
                  if sc.checkpoint_every else None)
         run.master = master = Master(sc, run.subs, transfer, _gap_function(sc), log, report, saver)

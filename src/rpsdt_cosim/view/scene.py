@@ -8,7 +8,9 @@ holds.
 
 Frames: ``sim`` (the root) -> ``body/<name>`` (each body's frame) -> ``body/<name>/geometry`` (its
 collision geometry); ``body/<A>`` -> ``reached/<B>`` (body B where the transfer system put it, from the
-last pseudostep's achieved pose).
+last pseudostep's achieved pose); ``sim`` -> ``lab`` -> the robots' links, tool and sensor frames for an
+emulated lab (:mod:`.lab_scene`, from the joint angles logged on ``/lab/joints``). The ``contact`` entity
+marks the contact point (:mod:`.contact_point`) and the ``wrench`` arrow starts there.
 """
 
 from __future__ import annotations
@@ -35,6 +37,9 @@ from rpsdt_cosim.recording.foxglove import (
 from rpsdt_cosim.recording.writer import RunRecorder
 from rpsdt_cosim.scenario.model import BodySpec, Scenario
 from rpsdt_cosim.spatial import Pose
+from rpsdt_cosim.transfer.emulated import EmulatedTransfer
+from rpsdt_cosim.view.contact_point import ContactPoint
+from rpsdt_cosim.view.lab_scene import JOINTS_TOPIC, LabScene, joints_schema
 
 #: Body colours: A (the moving specimen, e.g. probe or plate) orange, B blue, others grey.
 COLOR_A = (0.95, 0.55, 0.15, 1.0)
@@ -42,6 +47,7 @@ COLOR_B = (0.25, 0.5, 0.9, 1.0)
 COLOR_REACHED = (0.25, 0.9, 0.5, 0.35)
 COLOR_HOSE = (0.15, 0.15, 0.15, 1.0)
 COLOR_WRENCH = (0.9, 0.1, 0.1, 1.0)
+COLOR_CONTACT = (1.0, 0.9, 0.1, 1.0)
 #: The bodies' geometry is sent again after this much simulated time (ns), for viewers that seek.
 BODIES_EVERY_NS = 1_000_000_000
 #: The scene is drawn at most once per this much simulated time (ns), and at every change of phase: 500 Hz
@@ -175,7 +181,19 @@ class SceneTap:
         self._last_phase = ""
         self._sslc = ""
         self._lab_time_s = 0.0
+        self._contact = ContactPoint(sc.bodies[sc.body_a], sc.bodies[sc.body_b])
+        self._point_b: list[float] | None = None  # the contact point in B's frame at the last draw
+        self.lab: LabScene | None = None
+        self._last_lab_ns: int | None = None
         self.enabled = True
+
+    def attach_lab(self, transfer: object) -> None:
+        """Draw the robots of an emulated lab and log their joint angles on ``/lab/joints``."""
+        if not isinstance(transfer, EmulatedTransfer) or not transfer.robots:
+            return
+        self.lab = LabScene(self.sc, transfer, self._shapes)
+        robots = [(r.name, r.model.joint_names) for r in self.lab.robots]
+        self.recorder.add_channel(JOINTS_TOPIC, "rpsdt.LabJoints", joints_schema(self.sc, robots))
 
     # The recorder's side: pass on, then draw.
     def write(self, topic: str, log_time_ns: int, message: dict[str, Any]) -> None:
@@ -216,6 +234,10 @@ class SceneTap:
             return
         self._last_draw_ns, self._last_phase = t_ns, phase
         frames = self._body_frames()
+        poses = self._body_poses()
+        if self.lab is not None and self.lab.sim_lab is None and poses is not None:
+            self.lab.place(*poses)
+            self._lab_frames(t_ns)
         if self._reached_pose is not None:
             a, b = self.sc.body_a, self.sc.body_b
             frames += [_frame(body_frame(a), f"reached/{b}", self._reached_pose),
@@ -223,12 +245,18 @@ class SceneTap:
         self.fox.transforms(t_ns, frames)
         if self._last_bodies_ns is None or t_ns - self._last_bodies_ns >= BODIES_EVERY_NS:
             self._last_bodies_ns = t_ns
-            self.fox.scene(BODIES_TOPIC, t_ns, [Entity(f"body/{n}", f"{body_frame(n)}/geometry", shapes,
-                                                       metadata={"shape": self.sc.bodies[n].shape})
-                                                for n, shapes in self._shapes.items()])
-        entities = [self._wrench_arrow(contact), self._label(t_ns, contact)]
-        entities += self._hose_entities()
+            bodies = [Entity(f"body/{n}", f"{body_frame(n)}/geometry", shapes,
+                             metadata={"shape": self.sc.bodies[n].shape}) for n, shapes in self._shapes.items()]
+            self.fox.scene(BODIES_TOPIC, t_ns, bodies + (self.lab.entities() if self.lab is not None else []))
+        point = self._contact_point(phase, poses)
         deleted = []
+        entities = [self._wrench_arrow(contact), self._label(t_ns, contact)]
+        if point is not None:
+            entities.append(point)
+        elif self._point_b is not None:
+            deleted.append("contact")
+            self._point_b = None
+        entities += self._hose_entities()
         if phase == "free" and self._reached_shown:
             deleted.append("reached")
             self._reached_shown = False
@@ -240,14 +268,41 @@ class SceneTap:
             self._reached_shown = True
         self.fox.scene(SCENE_TOPIC, t_ns, entities, deleted)
 
+    def _body_poses(self) -> tuple[Pose, Pose] | None:
+        a = self._bodies[self.sc.body_a].pose(self._latest.get(self.sc.bodies[self.sc.body_a].substructure))
+        b = self._bodies[self.sc.body_b].pose(self._latest.get(self.sc.bodies[self.sc.body_b].substructure))
+        return None if a is None or b is None else (a, b)
+
+    def _contact_point(self, phase: str, poses: tuple[Pose, Pose] | None) -> Entity | None:
+        """The contact point of the simulated bodies (in B's frame), outside free flight."""
+        if phase == "free" or poses is None:
+            return None
+        p_sim, gap = self._contact.point(*poses)
+        p_b = poses[1].inverse().transform_point(p_sim)
+        self._point_b = p_b.tolist()
+        size = 0.05 * _extent_m(self._shapes[self.sc.body_b])
+        return Entity("contact", body_frame(self.sc.body_b), [Shape("sphere", self._point_b, size=(size,) * 3,
+                                                                    color=COLOR_CONTACT)],
+                      metadata={"gap_m": repr(gap), "point_sim_m": repr(p_sim.tolist())})
+
+    def _lab_frames(self, t_ns: int) -> None:
+        """The lab's frames at the robots' joint angles now, and those angles on ``/lab/joints``."""
+        assert self.lab is not None
+        joints = self.lab.joint_angles()
+        self._last_lab_ns = t_ns
+        self.fox.transforms(t_ns, self.lab.frames(joints))
+        self.recorder.write(JOINTS_TOPIC, t_ns, {"t": t_ns * 1e-9, "lab_time_total_s": self._lab_time_s, **joints})
+
     def _wrench_arrow(self, contact: Mapping[str, Any]) -> Entity:
-        """The wrench on body B (its frame, about its origin) as an arrow along the force, 500 N = B's size."""
+        """The wrench on body B (its frame) as an arrow along the force from the contact point (B's origin in
+        free flight), 500 N = B's size."""
         force = np.array([float(v or 0.0) for v in contact["wrench_b_sim"][:3]])
         magnitude = float(np.linalg.norm(force))
         shapes = []
         if magnitude > 0.0:
             length = magnitude * self._arrow_m_per_n
-            shapes.append(Shape("arrow", quat_wxyz=_quat_x_to(force / magnitude),
+            shapes.append(Shape("arrow", position=self._point_b or (0.0, 0.0, 0.0),
+                                quat_wxyz=_quat_x_to(force / magnitude),
                                 size=(length, 0.03 * length + 1e-3, 0.08 * length + 2e-3), color=COLOR_WRENCH))
         return Entity("wrench", body_frame(self.sc.body_b), shapes,
                       metadata={"force_n": repr(magnitude), "m_per_N": repr(self._arrow_m_per_n)})
@@ -288,6 +343,13 @@ class SceneTap:
                          f"SSLC state {self._sslc or '-'} -> {sslc}")
             self._sslc = sslc
         self._reached_pose = Pose.from_list(step["achieved"])
+        if self.lab is not None and self.lab.sim_lab is not None:
+            if self._last_lab_ns is not None and t_ns - self._last_lab_ns < SCENE_EVERY_NS:
+                joints = self.lab.joint_angles()  # every pseudostep's joints; the frames at the scene's rate
+                self.recorder.write(JOINTS_TOPIC, t_ns, {"t": t_ns * 1e-9, "lab_time_total_s": self._lab_time_s,
+                                                         **joints})
+            else:
+                self._lab_frames(t_ns)
 
 
 def _quat_x_to(direction: np.ndarray) -> list[float]:

@@ -123,6 +123,11 @@ def _urdf_path(name: str) -> Path:
     return _URDF_DIR / f"{name}.urdf"
 
 
+def urdf_path(name: str) -> Path:
+    """The shipped URDF of robot ``name`` (kinematics and primitive visuals)."""
+    return _urdf_path(name)
+
+
 class RobotModel:
     """Kinematic model of one 6-axis robot with a tool, in its base frame.
 
@@ -148,6 +153,10 @@ class RobotModel:
         self._data = model.createData()  # after addFrame, so that data.oMf has the TCP slot
         self.n_joints = int(model.nq)
         self.joint_names: tuple[str, ...] = tuple(str(n) for n in model.names[1:])
+        # The URDF link each joint moves (the BODY frame it carries at its own origin), for link_poses.
+        bodies = {int(f.parentJoint): str(f.name) for f in model.frames
+                  if f.type == pin.FrameType.BODY and f.placement.isIdentity()}
+        self._link_names = tuple(bodies.get(j, str(model.names[j])) for j in range(1, model.njoints))
         self.q_min: Vector = np.array(model.lowerPositionLimit, dtype=float)
         self.q_max: Vector = np.array(model.upperPositionLimit, dtype=float)
         self.v_max: Vector = np.array(model.velocityLimit, dtype=float)
@@ -233,6 +242,17 @@ class RobotModel:
         :func:`.kinematics_batch.ik_batch` for the details.
         """
         return kinematics_batch.ik_batch(self, targets, q_seed, profile)
+
+    def link_poses(self, q: ArrayLike) -> dict[str, Pose]:
+        """Every link's frame ``T_base_link`` at joint angles ``q`` (rad), by URDF link name (for viewers:
+        the link frame is the child joint's frame, so a URDF's visuals of that link sit in it)."""
+        qv = self._check_q(q, "q")
+        pin.forwardKinematics(self._model, self._data, qv)
+        out = {}
+        for j in range(1, self._model.njoints):
+            m = self._data.oMi[j]
+            out[self._link_names[j - 1]] = Pose.from_rotation(np.array(m.translation), np.array(m.rotation))
+        return out
 
     def flange_pose(self, q: ArrayLike) -> Pose:
         """Flange pose ``T_base_flange`` at joint angles ``q`` (rad)."""

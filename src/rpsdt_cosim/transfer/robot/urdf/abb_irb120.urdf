@@ -1,6 +1,7 @@
 <?xml version="1.0"?>
 <!--
-  ABB IRB 120 (3 kg / 0.58 m), kinematics only (no meshes), written for rpsdt-cosim from the joint origins
+  ABB IRB 120 (3 kg / 0.58 m), kinematics and primitive visuals (no meshes; the <visual> blocks are written by
+  tools/urdf_visuals.py from the joint chain), written for rpsdt-cosim from the joint origins
   of the ROS-Industrial support package (m): j2 z 0.290, j3 z 0.270, j4 z 0.070, j5 x 0.302, j6 x 0.072.
   Joint variables are the ABB controller's axis angles; at zero the upper arm is upright, the forearm
   horizontal forward and the flange faces +x. All link frames are parallel to the base frame at zero.
@@ -9,8 +10,16 @@
   efforts are placeholders. tests/transfer/test_robot_kinematics.py checks this file against the origins.
 -->
 <robot name="abb_irb120">
+  <material name="abb_irb120_paint"><color rgba="0.92 0.92 0.9 1"/></material>
   <!-- fixed base -->
   <link name="base_link">
+    <!-- visual: begin (tools/urdf_visuals.py) -->
+    <visual>
+      <origin xyz="0 0 0.04" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.096" length="0.08"/></geometry>
+      <material name="abb_irb120_paint"/>
+    </visual>
+    <!-- visual: end -->
     <inertial>
       <origin xyz="-0.03 0 0.06" rpy="0 0 0"/>
       <mass value="7"/>
@@ -27,6 +36,18 @@
   </joint>
   <!-- axis 1 housing up to axis 2 -->
   <link name="link_1">
+    <!-- visual: begin (tools/urdf_visuals.py) -->
+    <visual>
+      <origin xyz="0 0 0.145" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.06" length="0.29"/></geometry>
+      <material name="abb_irb120_paint"/>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0.29" rpy="-1.570796327 0 0"/>
+      <geometry><cylinder radius="0.069" length="0.144"/></geometry>
+      <material name="abb_irb120_paint"/>
+    </visual>
+    <!-- visual: end -->
     <inertial>
       <origin xyz="0 0 0.2" rpy="0 0 0"/>
       <mass value="4.5"/>
@@ -43,6 +64,18 @@
   </joint>
   <!-- upper arm: axis 2 to axis 3 -->
   <link name="link_2">
+    <!-- visual: begin (tools/urdf_visuals.py) -->
+    <visual>
+      <origin xyz="0 0 0.135" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.045" length="0.27"/></geometry>
+      <material name="abb_irb120_paint"/>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0.27" rpy="-1.570796327 0 0"/>
+      <geometry><cylinder radius="0.05175" length="0.108"/></geometry>
+      <material name="abb_irb120_paint"/>
+    </visual>
+    <!-- visual: end -->
     <inertial>
       <origin xyz="0 0 0.135" rpy="0 0 0"/>
       <mass value="5"/>
@@ -59,6 +92,18 @@
   </joint>
   <!-- axis 3 housing, wrist motors -->
   <link name="link_3">
+    <!-- visual: begin (tools/urdf_visuals.py) -->
+    <visual>
+      <origin xyz="0 0 0.035" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.042" length="0.07"/></geometry>
+      <material name="abb_irb120_paint"/>
+    </visual>
+    <visual>
+      <origin xyz="0 0 0.07" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.0483" length="0.1008"/></geometry>
+      <material name="abb_irb120_paint"/>
+    </visual>
+    <!-- visual: end -->
     <inertial>
       <origin xyz="0.03 0 0.04" rpy="0 0 0"/>
       <mass value="4"/>
@@ -75,6 +120,18 @@
   </joint>
   <!-- forearm: axis 4 to axis 5 -->
   <link name="link_4">
+    <!-- visual: begin (tools/urdf_visuals.py) -->
+    <visual>
+      <origin xyz="0.151 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.035" length="0.302"/></geometry>
+      <material name="abb_irb120_paint"/>
+    </visual>
+    <visual>
+      <origin xyz="0.302 0 0" rpy="-1.570796327 0 0"/>
+      <geometry><cylinder radius="0.04025" length="0.084"/></geometry>
+      <material name="abb_irb120_paint"/>
+    </visual>
+    <!-- visual: end -->
     <inertial>
       <origin xyz="0.15 0 0" rpy="0 0 0"/>
       <mass value="2.5"/>
@@ -91,6 +148,18 @@
   </joint>
   <!-- wrist: axis 5 to axis 6 -->
   <link name="link_5">
+    <!-- visual: begin (tools/urdf_visuals.py) -->
+    <visual>
+      <origin xyz="0.036 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.03" length="0.072"/></geometry>
+      <material name="abb_irb120_paint"/>
+    </visual>
+    <visual>
+      <origin xyz="0.072 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.0345" length="0.072"/></geometry>
+      <material name="abb_irb120_paint"/>
+    </visual>
+    <!-- visual: end -->
     <inertial>
       <origin xyz="0.02 0 0" rpy="0 0 0"/>
       <mass value="1.6"/>
@@ -107,6 +176,8 @@
   </joint>
   <!-- flange disc: axis 6 -->
   <link name="link_6">
+    <!-- visual: begin (tools/urdf_visuals.py) -->
+    <!-- visual: end -->
     <inertial>
       <origin xyz="-0.006 0 0" rpy="0 0 0"/>
       <mass value="0.4"/>

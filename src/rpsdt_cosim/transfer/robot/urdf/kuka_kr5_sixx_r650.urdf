@@ -1,6 +1,7 @@
 <?xml version="1.0"?>
 <!--
-  KUKA KR 5 sixx R650, kinematics only (no meshes), written for rpsdt-cosim from the ARTE toolbox DH table
+  KUKA KR 5 sixx R650, kinematics and primitive visuals (no meshes; the <visual> blocks are written by
+  tools/urdf_visuals.py from the joint chain), written for rpsdt-cosim from the ARTE toolbox DH table
   (standard DH, m and rad):
       d     = [0.335, 0, 0, -0.295, 0, -0.080]
       a     = [0.075, 0.270, 0.090, 0, 0, 0]
@@ -16,8 +17,16 @@
   efforts are placeholders. tests/transfer/test_robot_kinematics.py checks this file against the DH table.
 -->
 <robot name="kuka_kr5_sixx_r650">
+  <material name="kuka_kr5_sixx_r650_paint"><color rgba="0.96 0.5 0.05 1"/></material>
   <!-- fixed base and A1 motor housing -->
   <link name="base_link">
+    <!-- visual: begin (tools/urdf_visuals.py) -->
+    <visual>
+      <origin xyz="0 0 0.05" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.12" length="0.1"/></geometry>
+      <material name="kuka_kr5_sixx_r650_paint"/>
+    </visual>
+    <!-- visual: end -->
     <inertial>
       <origin xyz="-0.02 0 0.07" rpy="0 0 0"/>
       <mass value="40"/>
@@ -34,6 +43,23 @@
   </joint>
   <!-- carousel: A1 to A2, A2/A3 motors -->
   <link name="link_1">
+    <!-- visual: begin (tools/urdf_visuals.py) -->
+    <visual>
+      <origin xyz="0 0 0.1675" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.075" length="0.335"/></geometry>
+      <material name="kuka_kr5_sixx_r650_paint"/>
+    </visual>
+    <visual>
+      <origin xyz="0.0375 0 0.335" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.075" length="0.075"/></geometry>
+      <material name="kuka_kr5_sixx_r650_paint"/>
+    </visual>
+    <visual>
+      <origin xyz="0.075 0 0.335" rpy="-1.570796327 0 0"/>
+      <geometry><cylinder radius="0.08625" length="0.18"/></geometry>
+      <material name="kuka_kr5_sixx_r650_paint"/>
+    </visual>
+    <!-- visual: end -->
     <inertial>
       <origin xyz="0.02 0 0.22" rpy="0 0 0"/>
       <mass value="33"/>
@@ -50,6 +76,18 @@
   </joint>
   <!-- rocker (upper arm): A2 to A3 -->
   <link name="link_2">
+    <!-- visual: begin (tools/urdf_visuals.py) -->
+    <visual>
+      <origin xyz="0.135 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.06" length="0.27"/></geometry>
+      <material name="kuka_kr5_sixx_r650_paint"/>
+    </visual>
+    <visual>
+      <origin xyz="0.27 0 0" rpy="-1.570796327 0 0"/>
+      <geometry><cylinder radius="0.069" length="0.144"/></geometry>
+      <material name="kuka_kr5_sixx_r650_paint"/>
+    </visual>
+    <!-- visual: end -->
     <inertial>
       <origin xyz="0.135 0 0" rpy="0 0 0"/>
       <mass value="22"/>
@@ -66,6 +104,23 @@
   </joint>
   <!-- arm: A3 housing, A4-A6 motors -->
   <link name="link_3">
+    <!-- visual: begin (tools/urdf_visuals.py) -->
+    <visual>
+      <origin xyz="0 0 0.045" rpy="0 0 0"/>
+      <geometry><cylinder radius="0.055" length="0.09"/></geometry>
+      <material name="kuka_kr5_sixx_r650_paint"/>
+    </visual>
+    <visual>
+      <origin xyz="0.05 0 0.09" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.055" length="0.1"/></geometry>
+      <material name="kuka_kr5_sixx_r650_paint"/>
+    </visual>
+    <visual>
+      <origin xyz="0.1 0 0.09" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.06325" length="0.132"/></geometry>
+      <material name="kuka_kr5_sixx_r650_paint"/>
+    </visual>
+    <!-- visual: end -->
     <inertial>
       <origin xyz="0.03 0 0.07" rpy="0 0 0"/>
       <mass value="19"/>
@@ -82,6 +137,18 @@
   </joint>
   <!-- forearm: A4 to A5 -->
   <link name="link_4">
+    <!-- visual: begin (tools/urdf_visuals.py) -->
+    <visual>
+      <origin xyz="0.0975 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.045" length="0.195"/></geometry>
+      <material name="kuka_kr5_sixx_r650_paint"/>
+    </visual>
+    <visual>
+      <origin xyz="0.195 0 0" rpy="-1.570796327 0 0"/>
+      <geometry><cylinder radius="0.05175" length="0.108"/></geometry>
+      <material name="kuka_kr5_sixx_r650_paint"/>
+    </visual>
+    <!-- visual: end -->
     <inertial>
       <origin xyz="0.09 0 0" rpy="0 0 0"/>
       <mass value="8"/>
@@ -98,6 +165,18 @@
   </joint>
   <!-- wrist: A5 to A6 -->
   <link name="link_5">
+    <!-- visual: begin (tools/urdf_visuals.py) -->
+    <visual>
+      <origin xyz="0.0325 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.038" length="0.065"/></geometry>
+      <material name="kuka_kr5_sixx_r650_paint"/>
+    </visual>
+    <visual>
+      <origin xyz="0.065 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.0437" length="0.0912"/></geometry>
+      <material name="kuka_kr5_sixx_r650_paint"/>
+    </visual>
+    <!-- visual: end -->
     <inertial>
       <origin xyz="0.035 0 0" rpy="0 0 0"/>
       <mass value="4"/>
@@ -114,6 +193,13 @@
   </joint>
   <!-- flange disc: A6 -->
   <link name="link_6">
+    <!-- visual: begin (tools/urdf_visuals.py) -->
+    <visual>
+      <origin xyz="0.0075 0 0" rpy="0 1.570796327 0"/>
+      <geometry><cylinder radius="0.032" length="0.015"/></geometry>
+      <material name="kuka_kr5_sixx_r650_paint"/>
+    </visual>
+    <!-- visual: end -->
     <inertial>
       <origin xyz="0.008 0 0" rpy="0 0 0"/>
       <mass value="1"/>
