@@ -2,7 +2,7 @@
 
 ``rpsdt-cosim SCENARIO.toml [--out DIR] [--set key=value ...]`` runs a scenario (the same as
 ``rpsdt-cosim run ...``). Subcommands: ``run``, ``validate``, ``resume``, ``regress``, ``sweep``, ``lab``,
-``inspect``, ``build-fmus``, ``export``.
+``inspect``, ``build-fmus``, ``export``, ``view``, ``animate``.
 
 Exit codes: 0 success; 1 unexpected failure (or, for regress, a regression); 2 bad scenario; 3 FMU problem;
 4 transfer-system problem; 5 safe stop; 6 output cannot be written; 130 SIGINT, 143 SIGTERM. Errors print
@@ -20,7 +20,8 @@ from pathlib import Path
 from rpsdt_cosim import __version__
 from rpsdt_cosim.errors import RpsdtError, ScenarioError
 
-SUBCOMMANDS = ("run", "validate", "inspect", "build-fmus", "resume", "regress", "sweep", "lab", "export")
+SUBCOMMANDS = ("run", "validate", "inspect", "build-fmus", "resume", "regress", "sweep", "lab", "export", "view",
+               "animate")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -84,6 +85,10 @@ def _parser() -> argparse.ArgumentParser:
     exp.add_argument("--format", choices=("csv", "parquet"), default="csv")
     exp.add_argument("--out", type=Path, default=None, metavar="DIR", help="default RUN_DIR/export/")
 
+    from rpsdt_cosim.view.cli import add_parsers as add_view_parsers
+
+    add_view_parsers(sub)
+
     lab = sub.add_parser("lab", help="start or stop the lab-mode processes (supervisor, robot emulator)")
     lab.add_argument("action", choices=("up", "down", "status"))
     lab.add_argument("scenario", type=Path, nargs="?", default=None, help="take addresses from its [transfer.lab]")
@@ -129,6 +134,18 @@ def _cmd_export(args: argparse.Namespace) -> int:
     for path in open_run(args.run_dir).export(args.format, args.out):
         print(path)
     return 0
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    from rpsdt_cosim.view.cli import cmd_view
+
+    return cmd_view(args)
+
+
+def _cmd_animate(args: argparse.Namespace) -> int:
+    from rpsdt_cosim.view.cli import cmd_animate
+
+    return cmd_animate(args)
 
 
 def _normalise_argv(argv: Sequence[str]) -> list[str]:
@@ -228,7 +245,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     handlers = {"run": _cmd_run, "validate": _cmd_validate, "inspect": _cmd_inspect, "build-fmus": _cmd_build,
                 "resume": _cmd_resume, "regress": _cmd_regress, "sweep": _cmd_sweep, "lab": _cmd_lab,
-                "export": _cmd_export, "converge": _cmd_converge}
+                "export": _cmd_export, "converge": _cmd_converge, "view": _cmd_view, "animate": _cmd_animate}
     try:
         if args.command in ("run", "resume") and (supervised := _supervised(args, argv)) is not None:
             return supervised

@@ -19,14 +19,16 @@ DEFAULT_PORT = 8765
 class LiveView:
     """A WebSocket server fed by :attr:`RunRecorder.tee`; ``port=0`` picks a free port."""
 
-    def __init__(self, port: int = DEFAULT_PORT, host: str = "127.0.0.1", name: str = "rpsdt-cosim") -> None:
+    def __init__(self, port: int = DEFAULT_PORT, host: str = "127.0.0.1", name: str = "rpsdt-cosim",
+                 server_listener: Any = None) -> None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", DeprecationWarning)
             import foxglove
         self._fox = foxglove
         self._context = foxglove.Context()
         try:
-            self._server = foxglove.start_server(name=name, host=host, port=port, context=self._context)
+            self._server = foxglove.start_server(name=name, host=host, port=port, context=self._context,
+                                                 server_listener=server_listener)
         except Exception as exc:  # the SDK raises its own error type for a port in use
             raise RecordingError(f"cannot start the live view on {host}:{port}: {exc}; choose another port "
                                  "(--live PORT)") from None
@@ -38,14 +40,18 @@ class LiveView:
     def url(self) -> str:
         return f"ws://{self.host}:{self.port}"
 
-    def __call__(self, channel: Channel, log_time_ns: int, data: bytes) -> None:
+    def declare(self, channel: Channel) -> Any:
+        """Advertise ``channel`` to clients now (a live run does it on its first message)."""
         out = self._channels.get(channel.id)
         if out is None:
             schema = self._fox.Schema(name=channel.schema_name, encoding=channel.schema_encoding,
                                       data=channel.schema_data)
             out = self._channels[channel.id] = self._fox.Channel(
                 channel.topic, schema=schema, message_encoding=channel.message_encoding, context=self._context)
-        out.log(data, log_time=log_time_ns)
+        return out
+
+    def __call__(self, channel: Channel, log_time_ns: int, data: bytes) -> None:
+        self.declare(channel).log(data, log_time=log_time_ns)
 
     def close(self) -> None:
         self._server.stop()
