@@ -106,3 +106,27 @@ def test_contact_point_on_the_plate_face_and_the_ball_axis(drop: tuple[Path, Any
             assert (a.x, a.y, a.z) == pytest.approx((p.x, p.y, p.z), abs=1e-15)
         found += 1
     assert found > 3
+
+
+def test_two_robots_realise_the_reached_relative_pose_at_lab_scale(aar_run: Path) -> None:
+    # AAR: the KUKA carries the probe (A), the ABB the drogue (B), each taking half the motion, at 1/5 scale.
+    _, messages = _read(aar_run / "run.mcap")
+    steps = dict(messages["/pseudostep"])
+    parent: dict[str, Pose] = {}
+    worst, n = 0.0, 0
+    for t, msg in messages["/foxglove/tf"]:
+        for tf in msg.transforms:
+            parent[tf.child_frame_id] = _pose(tf)
+        if "lab/abb/link_6" not in {tf.child_frame_id for tf in msg.transforms} or t not in steps:
+            continue
+        assert {f"lab/{r}/link_{k}" for r in ("kuka", "abb") for k in range(1, 7)} <= set(parent)
+        assert "lab/abb/sensor" in parent and "lab/kuka/sensor" not in parent  # the F/T sensor is under the drogue
+        a = parent["lab/kuka/base"] @ parent["lab/kuka/tcp"]
+        b = parent["lab/abb/base"] @ parent["lab/abb/tcp"]
+        reached = Pose.from_list(steps[t]["achieved"])
+        worst = max(worst, float(np.linalg.norm((a.inverse() @ b).position_m - 0.2 * reached.position_m)))
+        n += 1
+    print(f"\nAAR: lab TCPs against the reached relative pose x 0.2: worst {worst * 1e6:.1f} um over {n} frames")
+    # The error budget the nominal kinematics do not know: this run's tracking error is a few hundred um
+    # at full scale, a fifth of that in the lab.
+    assert n > 10 and worst < 0.5e-3
