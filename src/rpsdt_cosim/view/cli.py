@@ -41,8 +41,10 @@ def cmd_view(args: argparse.Namespace) -> int:
     from rpsdt_cosim.view.replay import replay
 
     def ready(url: str) -> None:
-        print(f"rpsdt-cosim: replaying {mcap} on {url} at {args.rate:g}x (Foxglove: Open connection, Foxglove "
-              "WebSocket); waiting for a viewer ...", flush=True)
+        pace = f"at {args.rate:g}x simulated time" if args.rate > 0 else "as fast as it goes"
+        wait = f"; waiting up to {args.wait:g} s for a viewer" if args.wait > 0 else ""
+        print(f"rpsdt-cosim: replaying {mcap} on {url} {pace} (Foxglove: Open connection, Foxglove "
+              f"WebSocket){wait} ...", flush=True)
 
     done = replay(args.run_dir, rate=args.rate, port=args.port, wait_s=args.wait, on_ready=ready)
     print(f"rpsdt-cosim: sent {done.messages} messages over {done.sim_span_s:.3f} s of simulated time in "
