@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 from test_foxglove_scene import _read  # the mcap + protobuf reader of the scene test
 
-from conftest import DROP_OVERRIDES
 from rpsdt_cosim.runner import load_checked
 from rpsdt_cosim.spatial import Pose
 from rpsdt_cosim.transfer.robot.kinematics import RobotModel
@@ -26,7 +25,7 @@ SURFACE_TOL_M = 1e-9
 
 @pytest.fixture(scope="module")
 def drop(drop_run: Path) -> tuple[Path, Any]:
-    return drop_run, load_checked(ROOT / "scenarios" / "droptest.toml", DROP_OVERRIDES)
+    return drop_run, load_checked(ROOT / "scenarios" / "droptest.toml")  # its robot, as the run had it
 
 
 def _pose(tf: Any) -> Pose:
