@@ -17,7 +17,7 @@ A sweep file (TOML)::
     "steps.h_c" = { start = 1e-4, stop = 4e-4, step = 1e-4 }  # a range by step, stop included
 
     [clock]                              # optional: the drogue geometry of the derived `clock`
-    drogue_pitch_deg = 3.0
+    drogue_pitch_deg = 2.18
     aim_radius_m = 0.244
 
     [results]                            # optional
@@ -79,7 +79,7 @@ class ClockGeometry:
     the 12 o'clock aim from the drogue axis (0.8 of the 0.305 m canopy rim radius in aar_12oclock.toml).
     """
 
-    drogue_pitch_deg: float = 3.0
+    drogue_pitch_deg: float = 2.18  # the default hose FMU's trim with the canopy normal force (hd_trim.c)
     aim_radius_m: float = 0.244
 
 
