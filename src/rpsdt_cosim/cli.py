@@ -63,6 +63,8 @@ def _parser() -> argparse.ArgumentParser:
     build.add_argument("names", nargs="*", help="model names (default: all)")
     build.add_argument("--force", action="store_true", help="rebuild even if up to date")
     build.add_argument("--root", type=Path, default=None, help="project root (default: found from cwd)")
+    build.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                       help="FMI version: 3 builds fmus/<name>_fmi3.fmu from the same model (default 2)")
 
     reg = sub.add_parser("regress", help="rerun scenarios and compare them with their baselines (for CI)")
     reg.add_argument("path", type=Path, help="a scenario, a baseline file, or a folder with baselines/")
@@ -172,7 +174,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
             f"no project root with models/common/ above {Path.cwd()}: run build-fmus inside an rpsdt-cosim "
             "checkout or pass --root."
         )
-    for result in build_models(root, args.names or None, force=args.force):
+    for result in build_models(root, args.names or None, force=args.force, fmi=args.fmi):
         state = "built" if result.rebuilt else "up to date"
         print(f"{result.name:<14} {state:<11} {result.fmu_path}")
     return 0
