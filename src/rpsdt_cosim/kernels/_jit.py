@@ -1,8 +1,8 @@
 """numba's ``njit``, applied on a kernel's first call, or nothing where numba is missing (the callers then
 take their numpy path).
 
-numba is imported when the first kernel runs, not when the package is: a command that runs no pseudostep
-(``validate``, ``inspect``, an ideal-transfer run) does not pay its ~1 s import and ~60 MB.
+numba is imported when the first kernel runs, not when the package is: a command that calls no kernel
+(``validate``, ``inspect``) does not pay its ~1 s import and ~60 MB.
 """
 
 from __future__ import annotations
