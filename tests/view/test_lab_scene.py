@@ -4,6 +4,7 @@ simulated plate, and the contact point lies on the plate's lower face, on the sq
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -60,23 +61,30 @@ def test_link_frames_are_the_forward_kinematics_of_the_logged_joints(drop: tuple
     assert np.ptp(np.array(moved), axis=0).max() > 0.01  # the robot moves (rad) as the plate comes down
 
 
-def test_the_robot_carries_its_plate_onto_the_simulated_one(drop: tuple[Path, Any]) -> None:
-    out, _ = drop
-    _, messages = _read(out / "run.mcap")
+def _frames_at_pseudosteps(messages: dict[str, Any], child: str) -> Iterator[tuple[dict[str, Any], dict[str, Pose]]]:
+    """At each transform message that places ``child`` at a pseudostep's time: that pseudostep's message and
+    every frame's latest pose relative to its parent (the frames accumulate over the log, as a viewer's do)."""
     steps = dict(messages["/pseudostep"])
     parent: dict[str, Pose] = {}
-    worst, n = 0.0, 0
     for t, msg in messages["/foxglove/tf"]:
         for tf in msg.transforms:
             parent[tf.child_frame_id] = _pose(tf)
-        if "lab/kuka/tcp" in {tf.child_frame_id for tf in msg.transforms} and t in steps:
-            tcp_sim = parent["lab"] @ parent["lab/kuka/base"] @ parent["lab/kuka/tcp"]
-            # At geometric scale 1 the lab's ball sits on the simulated ball (the sim frame): the plate the
-            # robot holds is where the pseudostep says it reached, up to the error budget the nominal
-            # kinematics drawn here do not know (this scenario's tracking error: 122 um).
-            reached = Pose.from_list(steps[t]["achieved"])
-            worst = max(worst, float(np.linalg.norm(tcp_sim.position_m - reached.position_m)))
-            n += 1
+        if child in {tf.child_frame_id for tf in msg.transforms} and t in steps:
+            yield steps[t], parent
+
+
+def test_the_robot_carries_its_plate_onto_the_simulated_one(drop: tuple[Path, Any]) -> None:
+    out, _ = drop
+    _, messages = _read(out / "run.mcap")
+    worst, n = 0.0, 0
+    for step, parent in _frames_at_pseudosteps(messages, "lab/kuka/tcp"):
+        tcp_sim = parent["lab"] @ parent["lab/kuka/base"] @ parent["lab/kuka/tcp"]
+        # At geometric scale 1 the lab's ball sits on the simulated ball (the sim frame): the plate the
+        # robot holds is where the pseudostep says it reached, up to the error budget the nominal
+        # kinematics drawn here do not know (this scenario's tracking error: 122 um).
+        reached = Pose.from_list(step["achieved"])
+        worst = max(worst, float(np.linalg.norm(tcp_sim.position_m - reached.position_m)))
+        n += 1
     print(f"\nlab TCP against the reached plate: worst {worst * 1e6:.1f} um over {n} frames")
     assert n > 10 and worst < 0.3e-3
 
@@ -110,19 +118,13 @@ def test_contact_point_on_the_plate_face_and_the_ball_axis(drop: tuple[Path, Any
 def test_two_robots_realise_the_reached_relative_pose_at_lab_scale(aar_run: Path) -> None:
     # AAR: the KUKA carries the probe (A), the ABB the drogue (B), each taking half the motion, at 1/5 scale.
     _, messages = _read(aar_run / "run.mcap")
-    steps = dict(messages["/pseudostep"])
-    parent: dict[str, Pose] = {}
     worst, n = 0.0, 0
-    for t, msg in messages["/foxglove/tf"]:
-        for tf in msg.transforms:
-            parent[tf.child_frame_id] = _pose(tf)
-        if "lab/abb/link_6" not in {tf.child_frame_id for tf in msg.transforms} or t not in steps:
-            continue
+    for step, parent in _frames_at_pseudosteps(messages, "lab/abb/link_6"):
         assert {f"lab/{r}/link_{k}" for r in ("kuka", "abb") for k in range(1, 7)} <= set(parent)
         assert "lab/abb/sensor" in parent and "lab/kuka/sensor" not in parent  # the F/T sensor is under the drogue
         a = parent["lab/kuka/base"] @ parent["lab/kuka/tcp"]
         b = parent["lab/abb/base"] @ parent["lab/abb/tcp"]
-        reached = Pose.from_list(steps[t]["achieved"])
+        reached = Pose.from_list(step["achieved"])
         worst = max(worst, float(np.linalg.norm((a.inverse() @ b).position_m - 0.2 * reached.position_m)))
         n += 1
     print(f"\nAAR: lab TCPs against the reached relative pose x 0.2: worst {worst * 1e6:.1f} um over {n} frames")
