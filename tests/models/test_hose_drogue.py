@@ -345,6 +345,29 @@ def test_an_impulse_on_the_drogue_sends_a_wave_up_the_hose_that_reflects_at_the_
     assert rise > 0.3 * (v_joint[i_turn] - v_joint[i_peak])
 
 
+def pitch_overshoot(hd: HoseDrogue) -> float:
+    """The drogue's pitch response to a 50 ms, 400 N m nose-down moment pulse: the first overshoot past
+    the trim over the first excursion (a second-order mode's exp(-pi zeta / sqrt(1 - zeta^2)))."""
+    trim = float(hd.reals("drogue_pitch")[0])
+    tip = []
+    while hd.t < 0.8 - 1e-9:
+        hd.step(contact_my=-400.0 if hd.t < 0.05 - 1e-9 else 0.0)
+        tip.append(trim - float(hd.reals("drogue_pitch")[0]))
+    x = np.array(tip)
+    k_peak = int(np.argmax(np.abs(x)))
+    return float(-np.min(np.sign(x[k_peak]) * x[k_peak:]) / abs(x[k_peak]))
+
+
+def test_the_ball_joint_damper_damps_the_drogue_pitch_mode_at_half_critical(make: Factory) -> None:
+    # model.toml sets the damper to a damping ratio of 0.5 (the paper: oscillations "die down quickly"):
+    # overshoot exp(-pi 0.5 / sqrt(0.75)) = 16.3 %; the air alone damps the mode far less.
+    def zeta(overshoot: float) -> float:
+        return -math.log(overshoot) / math.hypot(math.pi, math.log(overshoot))
+
+    assert zeta(pitch_overshoot(make())) == pytest.approx(0.5, abs=0.03)
+    assert zeta(pitch_overshoot(make(joint_damping=0.0))) < 0.3
+
+
 def test_fmu_state_round_trip_is_bit_identical(make: Factory) -> None:
     hd = make()
     names = ("drogue_x", "drogue_z", "drogue_pitch", "tension_drum", "tension_end", "bj_z")

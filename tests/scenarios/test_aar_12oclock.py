@@ -6,12 +6,16 @@ emulated lab is checked on the first contacts in test_aar_emulated_lab below.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
+from rpsdt_cosim.geometry.coupling import BORE_DIAMETER_M
+from rpsdt_cosim.geometry.parts import NOZZLE_TIP_DIAMETER_M
+from rpsdt_cosim.kinds.aar import WAVE_ONE_WAY_S, WHIP_EARLIEST_S
 from rpsdt_cosim.runner import RunOutcome, load_checked, run_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -33,9 +37,11 @@ def aar(tmp_path_factory: pytest.TempPathFactory) -> RunOutcome:
 
 def test_the_first_swing_peaks_at_a_few_degrees_and_reverses_before_the_receiver_stops(aar: RunOutcome) -> None:
     # Paper: the drogue tips about Y and the rotation reverses at a peak of about 7 deg, through gravity and
-    # the aerodynamic moments, then oscillates about the ball joint (measured here: 13.0 deg at 0.445 s).
+    # the aerodynamic moments, then oscillates about the ball joint (measured here: 7.0 deg at 0.42 s, the
+    # ball-joint damper being calibrated to it; the next half swing is a fifth of the first).
     s = aar.summary
-    assert 4.0 < s["first_swing_peak_deg"] < 14.0 and s["first_swing_reversed"]
+    assert 4.0 < s["first_swing_peak_deg"] < 12.0 and s["first_swing_reversed"]
+    assert s["pitch_oscillation_damped"] and s["pitch_half_swing_ratio"] < 0.5
     assert s["first_contact_time_s"] < s["first_swing_peak_time_s"] < s["receiver_stop_time_s"]
     # The first swing is the largest excursion of the run; what follows is a smaller, damped oscillation.
     assert s["drogue_max_pitch_deg"] == pytest.approx(s["first_swing_peak_deg"])
@@ -67,9 +73,12 @@ def test_the_docking_variant_latches_and_ends_coupled_on_the_drogue_axis(docking
     assert s["latched"] and s["coupled"]
     assert s["probe_axis_angle_end_deg"] < COUPLED_MAX_ANGLE_DEG
     assert s["probe_tip_max_depth_m"] > s["latch_depth_m"]  # the ball's centre went past the rollers
-    # Home on the seat (within the seat's and rollers' compliance), on the axis within the bore's clearance.
+    # Home on the seat (within the seat's and rollers' compliance), on the axis within the bore's clearance:
+    # the ball's centre at most 3 mm off it, the tip a ball radius ahead of the centre, tilted with the probe.
     assert s["probe_tip_end_m"][0] == pytest.approx(s["seat_depth_m"], abs=0.015)
-    assert s["probe_off_axis_end_m"] < 0.003
+    tilt = math.radians(s["probe_axis_angle_end_deg"])
+    clearance = 0.5 * (BORE_DIAMETER_M - NOZZLE_TIP_DIAMETER_M)
+    assert s["probe_off_axis_end_m"] < clearance + 0.5 * NOZZLE_TIP_DIAMETER_M * math.sin(tilt) + 1e-4
 
 
 def test_the_cg_is_first_pushed_forward_as_the_pivot_alone_moves_it_aft_by_a_fraction_of_a_mm(
@@ -124,10 +133,10 @@ def test_the_whip_is_measured_at_the_drogue_and_the_wave_peak_at_the_drum(aar: R
     history = aar.history
     assert history is not None
     t = history.time_array()
-    late = t > s["first_contact_time_s"] + 1.0
+    wave, whip = t > s["first_contact_time_s"] + WAVE_ONE_WAY_S, t > s["first_contact_time_s"] + WHIP_EARLIEST_S
     end, drum = history.series("hose", "tension_end"), history.series("hose", "tension_drum")
-    assert s["hose_whip_tension_n"] == pytest.approx(float(end[late].max()))
-    assert float(drum[t == s["tension_drum_peak_time_s"]][0]) == pytest.approx(float(drum[late].max()))
+    assert s["hose_whip_tension_n"] == pytest.approx(float(end[whip].max()))
+    assert float(drum[t == s["tension_drum_peak_time_s"]][0]) == pytest.approx(float(drum[wave].max()))
     assert s["hose_whip_time_s"] < 3.5 - 0.05 and s["tension_drum_peak_time_s"] < 3.5 - 0.05  # real peaks
 
 

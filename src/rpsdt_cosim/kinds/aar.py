@@ -13,12 +13,20 @@ way a hit at 12 o'clock tips it). Every key is documented in docs/aar.md:
   start value, when the receiver has one).
 * ``cg_first_motion_x`` (``"-X"``/``"+X"``) and ``cg_first_motion_x_m`` -- the sign and size of the drogue
   CG's x displacement when it first exceeds :data:`CG_MOTION_THRESHOLD_M` after first contact.
+  ``cg_first_motion_joint_x_m`` / ``cg_first_motion_pivot_x_m`` split it into the ball joint's own x
+  motion and the CG's x motion about the joint (the pivoting), at that time.
 * ``tension_wave_arrival_drum_s`` -- when the drum tension first changes by 2 % after first contact (the
   axial wave, at sqrt(EA/mu), arrives long before the transverse one at sqrt(T/mu)).
-* ``tension_drum_peak_time_s`` -- the largest drum tension once a transverse wave could have come
-  back (:data:`WHIP_EARLIEST_S` after first contact): the waves at the fixed end.
-* ``hose_whip_time_s`` -- the largest hose-end tension after :data:`WHIP_EARLIEST_S`: the whip at the
-  drogue; ``hose_whip_tension_n`` its value.
+* ``pitch_turning_points`` -- ``[t, tip]`` of the first swing's peak and the turning points after it (a
+  turn counts once the tip has come back :data:`TURN_DEG`), at most :data:`TURNS_KEPT`;
+  ``pitch_half_swing_ratio`` -- the second half swing's height over the first's (peak to the first trough,
+  trough to the next crest): below 1 the oscillation about the ball joint decays, and
+  ``pitch_oscillation_damped`` says whether each of the next three half swings is lower than the first.
+* ``tension_drum_peak_time_s`` -- the largest drum tension once a transverse wave could have reached the
+  fixed end (:data:`WAVE_ONE_WAY_S` after first contact): the waves at the fixed end.
+* ``hose_whip_time_s`` -- the largest hose-end tension once the reflected wave could be back at the drogue
+  (:data:`WHIP_EARLIEST_S` after first contact): the whip at the drogue; ``hose_whip_tension_n`` its value;
+  ``pitch_whip_deg`` / ``pitch_whip_time_s`` -- the drogue's largest tip in that window.
 * ``tension_drops_at_contacts`` / ``tension_drops_checked`` -- of the contacts that began with a taut
   hose end (> 100 N), how many lowered the hose-end tension while they lasted.
 * the docking keys of :mod:`rpsdt_cosim.kinds._aar_docking` (``latch_time_s``, ``latched``, ``coupled``, ...).
@@ -42,9 +50,20 @@ from rpsdt_cosim.scenario.model import Scenario
 #: The first swing has reversed once the tip is this far (deg) below its running maximum.
 SWING_REVERSAL_DEG = 1.0
 
-#: The whip is looked for this long after first contact at the earliest (s): a transverse wave needs
-#: about 2 s to run up 27 m of hose and back at the trimmed tension.
-WHIP_EARLIEST_S = 1.0
+#: A transverse wave runs up the 27 m hose at sqrt(T / mu) = sqrt(2.5 kN / 4.09 kg/m) = 24.7 m/s in
+#: 1.09 s (measured by an impulse in tests/models/test_hose_drogue.py): the drum's wave peak is looked
+#: for from this long after first contact (s), a little less to allow a crest in a taut phase.
+WAVE_ONE_WAY_S = 1.0
+
+#: The whip at the drogue is the wave reflected at the drum, back after the round trip (s).
+WHIP_EARLIEST_S = 2.0 * WAVE_ONE_WAY_S
+
+#: A turning point of the tip counts once the tip has come back by this much (deg): noise and the
+#: hose's high modes wiggle by less.
+TURN_DEG = 0.2
+
+#: Turning points kept in ``pitch_turning_points`` (the first swing's peak and the ones after it).
+TURNS_KEPT = 6
 
 #: A drum-tension change larger than this fraction of the steady tension marks the wave's arrival.
 WAVE_THRESHOLD = 0.02
@@ -75,8 +94,11 @@ def aar_metrics(sc: Scenario, history: RunHistory, probe_in_drogue: np.ndarray |
         tip = tip[0] - tip  # tipping perturbation, positive nose down (about the drogue's -Y)
         out["drogue_max_abs_pitch_change_deg"] = float(np.max(np.abs(tip)))
         out.update(_swing(s.t, tip, t0))
+        out.update(_oscillation(s.t, tip, out.get("first_swing_peak_time_s"), t0))
     if s.has("cg_x") and t0 is not None:
         out.update(_cg_first_motion(s.t, s.role("cg_x"), t0))
+        if s.has("bj_x") and out.get("cg_first_motion_time_s") is not None:
+            out.update(_cg_motion_parts(s.t, s.role("cg_x"), s.role("bj_x"), t0, out["cg_first_motion_time_s"]))
     if s.has("tension_drum"):
         out.update(_drum(s.t, s.role("tension_drum"), t0))
     if s.has("tension_end"):
@@ -116,6 +138,41 @@ def _swing(t: np.ndarray, tip_deg: np.ndarray, t0: float | None) -> dict[str, An
     return out
 
 
+def turning_points(t: np.ndarray, x: np.ndarray, k0: int, turn: float) -> list[int]:
+    """Indices of the turning points of ``x`` from index ``k0`` (itself one, a maximum if ``x`` falls after
+    it): each the extreme before ``x`` comes back from it by more than ``turn``."""
+    out = [k0]
+    k_ext, rising = k0, False  # after the first swing's peak the tip falls
+    for k in range(k0 + 1, len(x)):
+        if (x[k] > x[k_ext]) if rising else (x[k] < x[k_ext]):
+            k_ext = k
+        elif abs(x[k] - x[k_ext]) > turn:
+            out.append(k_ext)
+            k_ext, rising = k, not rising
+    return out
+
+
+def _oscillation(t: np.ndarray, tip_deg: np.ndarray, t_peak: float | None, t0: float | None) -> dict[str, Any]:
+    """The oscillation about the ball joint after the first swing, and the drogue's tip in the whip window."""
+    out: dict[str, Any] = {"pitch_turning_points": [], "pitch_half_swing_ratio": None,
+                           "pitch_oscillation_damped": None}
+    if t_peak is None or t0 is None:
+        return out
+    k0 = int(np.searchsorted(t, t_peak))
+    sign = 1.0 if tip_deg[k0] >= 0.0 else -1.0
+    turns = turning_points(t, sign * tip_deg, k0, TURN_DEG)
+    out["pitch_turning_points"] = [[float(t[k]), float(tip_deg[k])] for k in turns[:TURNS_KEPT]]
+    heights = np.abs(np.diff(tip_deg[turns]))
+    if heights.size >= 2 and heights[0] > 0.0:
+        out["pitch_half_swing_ratio"] = float(heights[1] / heights[0])
+        out["pitch_oscillation_damped"] = bool(np.all(heights[1:4] < heights[0]))
+    late = np.flatnonzero(t > t0 + WHIP_EARLIEST_S)
+    if late.size:
+        k = int(late[np.argmax(np.abs(tip_deg[late]))])
+        out["pitch_whip_deg"], out["pitch_whip_time_s"] = float(tip_deg[k]), float(t[k])
+    return out
+
+
 def _cg_first_motion(t: np.ndarray, cg_x: np.ndarray, t0: float) -> dict[str, Any]:
     base = float(cg_x[np.searchsorted(t, t0) - 1]) if np.searchsorted(t, t0) > 0 else float(cg_x[0])
     moved = np.flatnonzero((t >= t0) & (np.abs(cg_x - base) > CG_MOTION_THRESHOLD_M))
@@ -125,6 +182,16 @@ def _cg_first_motion(t: np.ndarray, cg_x: np.ndarray, t0: float) -> dict[str, An
     return {"cg_first_motion_x": "-X" if d < 0.0 else "+X", "cg_first_motion_x_m": d,
             "cg_first_motion_time_s": float(t[moved[0]]),
             "cg_min_x_change_m": float(np.min(cg_x[t >= t0] - base))}
+
+
+def _cg_motion_parts(t: np.ndarray, cg_x: np.ndarray, bj_x: np.ndarray, t0: float, t1: float) -> dict[str, Any]:
+    """The CG's first x motion split into the ball joint's own motion and the CG's about the joint (the
+    pivoting the paper credits with the -X)."""
+    i0 = max(int(np.searchsorted(t, t0)) - 1, 0)
+    i1 = int(np.searchsorted(t, t1))
+    joint = float(bj_x[i1] - bj_x[i0])
+    return {"cg_first_motion_joint_x_m": joint,
+            "cg_first_motion_pivot_x_m": float((cg_x[i1] - bj_x[i1]) - (cg_x[i0] - bj_x[i0]))}
 
 
 def _drum(t: np.ndarray, drum: np.ndarray, t0: float | None) -> dict[str, Any]:
@@ -137,7 +204,7 @@ def _drum(t: np.ndarray, drum: np.ndarray, t0: float | None) -> dict[str, Any]:
     if moved.size:
         out["tension_wave_arrival_drum_s"] = float(t[moved[0]])
         out["tension_wave_delay_s"] = float(t[moved[0]] - t0)
-    late = t > t0 + WHIP_EARLIEST_S
+    late = t > t0 + WAVE_ONE_WAY_S
     if np.any(late):
         k = int(np.argmax(np.where(late, drum, -np.inf)))
         out["tension_drum_peak_time_s"] = float(t[k])
