@@ -76,13 +76,13 @@ def test_turning_points_and_half_swings_of_a_damped_oscillation(scenario: Scenar
     tau, w = 0.4, 4.0 * math.pi
     t = np.round(np.arange(0.0, 3.0005, 1e-3), 9)
     x = 8.0 * np.exp(-t / tau) * np.cos(w * t)
-    turns = turning_points(t, x, 0, 0.2)
+    turns = turning_points(x, 0, 0.2)
     assert [round(float(t[k]), 3) for k in turns[:4]] == pytest.approx([0.0, 0.234, 0.484, 0.734], abs=2e-3)
     assert np.all(np.diff(np.sign(x[turns])) != 0)  # crest, trough, crest, ...
     heights = np.abs(np.diff(x[turns]))
     assert heights[1] / heights[0] == pytest.approx(math.exp(-math.pi / (w * tau)), abs=0.02)
     # A 40 Hz wiggle smaller than the turn threshold adds no turning point while the swing is larger.
-    wiggled = turning_points(t, x + 0.05 * np.sin(2 * math.pi * 40 * t), 0, 0.2)
+    wiggled = turning_points(x + 0.05 * np.sin(2 * math.pi * 40 * t), 0, 0.2)
     assert t[wiggled[:5]] == pytest.approx(t[turns[:5]], abs=0.013)
 
 

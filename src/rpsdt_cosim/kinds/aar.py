@@ -138,7 +138,7 @@ def _swing(t: np.ndarray, tip_deg: np.ndarray, t0: float | None) -> dict[str, An
     return out
 
 
-def turning_points(t: np.ndarray, x: np.ndarray, k0: int, turn: float) -> list[int]:
+def turning_points(x: np.ndarray, k0: int, turn: float) -> list[int]:
     """Indices of the turning points of ``x`` from index ``k0`` (itself one, a maximum if ``x`` falls after
     it): each the extreme before ``x`` comes back from it by more than ``turn``."""
     out = [k0]
@@ -160,7 +160,7 @@ def _oscillation(t: np.ndarray, tip_deg: np.ndarray, t_peak: float | None, t0: f
         return out
     k0 = int(np.searchsorted(t, t_peak))
     sign = 1.0 if tip_deg[k0] >= 0.0 else -1.0
-    turns = turning_points(t, sign * tip_deg, k0, TURN_DEG)
+    turns = turning_points(sign * tip_deg, k0, TURN_DEG)
     out["pitch_turning_points"] = [[float(t[k]), float(tip_deg[k])] for k in turns[:TURNS_KEPT]]
     heights = np.abs(np.diff(tip_deg[turns]))
     if heights.size >= 2 and heights[0] > 0.0:
