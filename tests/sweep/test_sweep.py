@@ -306,3 +306,22 @@ def test_a_sweep_over_the_case_limit_is_refused_at_once(tmp_path: Path, capsys: 
     err = capsys.readouterr().err
     assert "1,000,000,000,000 cases, more than the 1,000,000" in err and "RPSDT_COSIM_MAX_SWEEP_CASES" in err
     assert not out.exists()
+
+
+def test_the_spread_of_a_campaign_over_its_completed_cases(tmp_path: Path) -> None:
+    import pandas as pd
+
+    from rpsdt_cosim.sweep.results import spread_table, write_spread
+
+    table = pd.DataFrame({"case": ["c1", "c2", "c3", "c4"], "status": ["completed"] * 3 + ["safe_stop"],
+                          "peak_contact_force_n": [4000.0, 5000.0, 6500.0, 9e9],
+                          "coupled": [True, False, True, True], "latch_time_s": [0.75, None, 0.8, 0.7]})
+    metrics = ["peak_contact_force_n", "coupled", "latch_time_s", "not_reported"]
+    spread = spread_table(table, metrics).set_index("metric")
+    peak = spread.loc["peak_contact_force_n"]  # the safe-stopped case is left out
+    assert (peak["count"], peak["min"], peak["median"], peak["max"]) == (3, 4000.0, 5000.0, 6500.0)
+    assert peak["mean"] == pytest.approx(5166.666667) and peak["std"] == pytest.approx(1258.305739)
+    assert spread.loc["coupled", "share_true"] == pytest.approx(2 / 3)
+    assert spread.loc["latch_time_s", "count"] == 2 and "not_reported" not in spread.index
+    text = write_spread(spread.reset_index(), tmp_path)
+    assert "peak_contact_force_n" in text and (tmp_path / "spread.csv").is_file()

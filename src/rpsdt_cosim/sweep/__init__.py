@@ -83,6 +83,10 @@ def _report(spec: SweepSpec, records: list[CaseRecord], out_dir: Path, args: arg
     except Exception as exc:  # figures never hide the campaign's table
         print(f"rpsdt-cosim: warning: sweep figures not written: {exc}", file=sys.stderr)
     print(f"  table: {csv} and {parquet.name}; figures in {out_dir / 'figures'}/")
+    spread = results.spread_table(table, metrics)
+    if len(spread):
+        print("  spread over the completed cases (spread.txt):")
+        print("    " + results.write_spread(spread, out_dir).replace("\n", "\n    "))
     if metric:
         short = results.shortlist(table, metric, args.top or spec.top, args.ascending)
         text = results.format_shortlist(short, metric, names)

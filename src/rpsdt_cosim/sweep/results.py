@@ -3,8 +3,13 @@
 Outputs in the sweep folder: ``results.csv`` and ``results.parquet`` (one row per case: ``case``, the
 parameters, ``status``, ``exit_code``, ``message``, and every scalar of its ``summary.json``, among them
 ``estimated_lab_time_s``), ``figures/metric_<metric>.png`` (a metric against each parameter),
-``figures/clock_polar.png`` (clock sweeps: peak contact force and drogue pitch against hit position), and
+``figures/clock_polar.png`` (clock sweeps: peak contact force and drogue pitch against hit position),
+``spread.csv`` and ``spread.txt`` (each ``[results] metrics`` entry over the completed cases: count, min,
+median, mean, standard deviation, max; a true/false metric as the share of cases where it is true), and
 with ``--rank``: ``shortlist.csv`` and ``shortlist.txt``.
+
+The spread is what a campaign over ``transfer.errors.seed`` is for: the emulated lab's drawn errors
+make one run one sample, and the spread says what a lab day can expect.
 """
 
 from __future__ import annotations
@@ -72,6 +77,32 @@ def format_shortlist(short: pd.DataFrame, metric: str, parameters: Sequence[str]
 def write_shortlist(short: pd.DataFrame, text: str, out_dir: Path) -> None:
     short.to_csv(out_dir / "shortlist.csv", index=False)
     (out_dir / "shortlist.txt").write_text(text + "\n")
+
+
+def spread_table(table: pd.DataFrame, metrics: Sequence[str]) -> pd.DataFrame:
+    """Each metric over the completed cases that report it (one row per metric)."""
+    done = table[table["status"] == "completed"] if "status" in table.columns else table
+    rows = []
+    for metric in metrics:
+        if metric not in done.columns:
+            continue
+        values = done[metric].dropna()
+        if pd.api.types.is_bool_dtype(values) or (len(values) and set(values.unique()) <= {True, False}):
+            rows.append({"metric": metric, "count": len(values), "share_true": float(values.astype(bool).mean())
+                         if len(values) else None})
+        elif pd.api.types.is_numeric_dtype(values) and len(values):
+            v = values.astype(float)
+            rows.append({"metric": metric, "count": len(v), "min": v.min(), "median": v.median(), "mean": v.mean(),
+                         "std": v.std(ddof=1) if len(v) > 1 else 0.0, "max": v.max()})
+    return pd.DataFrame(rows, columns=["metric", "count", "min", "median", "mean", "std", "max", "share_true"])
+
+
+def write_spread(spread: pd.DataFrame, out_dir: Path) -> str:
+    """``spread.csv`` and ``spread.txt``; returns the text."""
+    spread.to_csv(out_dir / "spread.csv", index=False)
+    text = str(spread.dropna(axis=1, how="all").to_string(index=False, float_format=lambda x: f"{x:.6g}"))
+    (out_dir / "spread.txt").write_text(text + "\n")
+    return text
 
 
 def _numeric(table: pd.DataFrame, column: str) -> bool:
