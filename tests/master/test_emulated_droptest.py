@@ -80,10 +80,15 @@ def test_ctrl_c_leaves_a_readable_log_and_an_interrupted_summary(tmp_path: Path,
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "rpsdt_cosim", str(SCENARIO), "--out", str(out), "--quiet", "--no-figures"]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    while not (out / "run.mcap").exists() and time.monotonic() < deadline:
+    # Interrupt once the run is stepping: the log has grown by committed chunks (one at least every second
+    # of wall time, or 64 kB) past what setup writes. A fixed wait after the file appears is not enough on
+    # a loaded machine, where setup alone can take longer. The whole run takes minutes.
+    log_path, deadline = out / "run.mcap", time.monotonic() + 120
+    while not log_path.exists() and time.monotonic() < deadline:
         time.sleep(0.1)
-    time.sleep(2.0)  # well inside the run: it takes minutes
+    start_size = log_path.stat().st_size if log_path.exists() else 0
+    while (not log_path.exists() or log_path.stat().st_size < start_size + 20_000) and time.monotonic() < deadline:
+        time.sleep(0.1)
     proc.send_signal(signal.SIGINT)
     _stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
