@@ -7,18 +7,33 @@ does a whole motion at once (``execute_batch``) and stops at the same cycle.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from rpsdt_cosim.spatial import Pose, PoseBatch, Wrench, cross_rows
-from rpsdt_cosim.transfer.specimen.lab_specimen import ContactPath, ContactSample
+from rpsdt_cosim.transfer.imperfections import fused_ball
+from rpsdt_cosim.transfer.imperfections.deflection import CausalSecant
+from rpsdt_cosim.transfer.specimen.lab_specimen import ContactPath, ContactSample, NormalContactSpecimen
 
 if TYPE_CHECKING:
     from rpsdt_cosim.transfer.emulated import EmulatedTransfer
 
 #: Most Jacobi passes of the deflection over one motion (see ``_BatchMonitor._load_deflected``).
 _MAX_DEFLECTION_PASSES = 40
+
+
+class DeflectionCounter:
+    """How many deflection solves and passes over a motion ran (read by ``benchmarks/``; never printed)."""
+
+    solves = 0
+    passes = 0
+    fused = 0  # solves done row by row in one compiled call (no passes)
+
+    @classmethod
+    def reset(cls) -> None:
+        cls.solves = cls.passes = cls.fused = 0
+
 
 class _MotionMonitor:
     """The per-cycle work during a motion: load the specimens, sample the sensor, check every sample."""
@@ -85,6 +100,11 @@ class _MotionMonitor:
 class _BatchMonitor:
     """``_MotionMonitor`` for a whole motion at once, as ``RsiControllerEmulator.execute_batch`` calls it."""
 
+    #: Secant steps between the deflection's passes (False: plain Jacobi passes, the reference).
+    deflection_secant = True
+    #: The drop test's motions solved row by row in one compiled call where that applies (``fused_ball``).
+    fused = True
+
     def __init__(self, owner: EmulatedTransfer, motion_cycles: int, advance: bool) -> None:
         self.o = owner
         self.motion_cycles = motion_cycles
@@ -142,22 +162,38 @@ class _BatchMonitor:
         return (poses_a, poses_b), contact, o.sensor.sample_path(true, o._samples_per_cycle)
 
     def _load_deflected(self, q_meas: np.ndarray) -> tuple[PoseBatch, PoseBatch, ContactPath]:
-        """Poses deflected by the previous cycle's wrench: Jacobi passes over the motion until the wrenches
-        that deflect agree with those that result to 1e-9 N (each pass is exact one row further; the
-        robot being ~10x stiffer than the specimens, a pass also cuts the rest ~10x)."""
+        """Poses deflected by the previous cycle's wrench: passes over the motion until the wrenches that
+        deflect agree with those that result to 1e-9 N. A plain (Jacobi) pass is exact one row further and
+        cuts the rest by the gain of wrench on deflecting wrench (~2e-3 on the drop test); the secant
+        steps of ``imperfections.deflection`` cut it by that gain's error instead. The drop test's
+        motions are solved row by row in one compiled call (``imperfections.fused_ball``), the passes
+        staying its reference and the fallback."""
         o = self.o
+        if self.advance and self.fused and fused_ball.applies(o._imp, o.specimen, o._fixed):
+            solved = fused_ball.deflected_ball_path(o._imp, cast(NormalContactSpecimen, o.specimen), q_meas,
+                                                    o._last_wrench_b, o._fixed, o.cfg.cycle_s)
+            if solved is not None:
+                DeflectionCounter.solves += 1
+                DeflectionCounter.fused += 1
+                return solved
         spec_state, imp_state = o.specimen.state(), o._imp.state()
         w_prev = np.tile(o._last_wrench_b, (q_meas.shape[0], 1))
+        mixer = CausalSecant(o._imp.deflection_gain if self.deflection_secant else np.zeros((6, 6)))
+        DeflectionCounter.solves += 1
         for it in range(_MAX_DEFLECTION_PASSES):
+            DeflectionCounter.passes += 1
             if it:
                 o.specimen.restore(spec_state)
                 o._imp.restore(imp_state)
             pa, pb = o._imp.specimen_batches(q_meas, w_prev, o._rel_target, o._fixed, self.advance)
             contact = self._evaluate(pa, pb)
             w_next = np.vstack((o._last_wrench_b[None, :], contact.wrench_b[:-1]))
-            if float(np.max(np.abs(w_next - w_prev), initial=0.0)) <= 1e-9:
+            residual = float(np.max(np.abs(w_next - w_prev), initial=0.0))
+            if residual <= 1e-9:
                 break
-            w_prev = w_next
+            w_prev = mixer.next(w_prev, w_next, residual) if self.deflection_secant else w_next
+        if self.deflection_secant:
+            o._imp.deflection_gain = mixer.gain
         return pa, pb, contact
 
     def _evaluate(self, poses_a: PoseBatch, poses_b: PoseBatch) -> ContactPath:

@@ -102,6 +102,8 @@ class LabImperfections:
                            budget.ft_drift_torque_nm_per_h if budget.on("ft_drift") else 0.0)
         self.encoder_resolution_rad = (min(r.data.encoder_resolution_rad for r in self.robots)
                                        if budget.on("encoder") and self.robots else 0.0)
+        # The deflection solver's gain of wrench on deflecting wrench, carried from motion to motion.
+        self.deflection_gain = np.zeros((6, 6))
         self._R_tare_true = np.eye(3)
         self._R_tare_nominal = np.eye(3)
         if carrier_b is not None:
@@ -205,9 +207,12 @@ class LabImperfections:
 
     # -- checkpoints ----------------------------------------------------------------------------------------
     def state(self) -> dict[str, Any]:
-        return {"backlash": [r.backlash.state() if r.backlash is not None else None for r in self.robots]}
+        return {"backlash": [r.backlash.state() if r.backlash is not None else None for r in self.robots],
+                "deflection_gain": self.deflection_gain.tolist()}
 
     def restore(self, state: dict[str, Any]) -> None:
+        if "deflection_gain" in state:  # a checkpoint from before the secant solver: plain first passes
+            self.deflection_gain = np.array(state["deflection_gain"], dtype=float)
         for r, link in zip(self.robots, state["backlash"], strict=True):
             if r.backlash is not None and link is not None:
                 r.backlash.restore(link)

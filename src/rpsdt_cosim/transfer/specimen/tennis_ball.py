@@ -193,7 +193,7 @@ class TennisBallLaw:
         if kernels.enabled() and len(deltas_m):
             path = np.asarray(deltas_m, dtype=float)
             if bool(np.all(np.isfinite(path))):  # else the reference below names the bad compression
-                return self._force_path_compiled(path, lab_dt_s, k_knee)
+                return self._force_path_compiled(path, lab_dt_s)
 
         def skeleton(d: float) -> float:  # skeleton_force_n, term for term, on local floats
             if d <= 0.0:
@@ -260,24 +260,34 @@ class TennisBallLaw:
                                           lab_time)
         return out
 
-    def _force_path_compiled(self, path: np.ndarray, lab_dt_s: float, k_knee: float) -> list[float]:
+    def _force_path_compiled(self, path: np.ndarray, lab_dt_s: float) -> list[float]:
         """:meth:`force_path` through :func:`rpsdt_cosim.kernels.tennis_ball.force_path` (the same bits)."""
+        forces, m, phi = compiled_force_path(path, *self.kernel_inputs(lab_dt_s))
+        self.set_kernel_state(m, phi)
+        out: list[float] = forces.tolist()
+        return out
+
+    def kernel_inputs(self, lab_dt_s: float) -> tuple[np.ndarray, bool, np.ndarray, np.ndarray, np.ndarray,
+                                                       np.ndarray, np.ndarray]:
+        """The law and its memory as the kernels of :mod:`rpsdt_cosim.kernels.tennis_ball` take them:
+        (law, creeping, phi_inf, decay, decay_recovery, memory, phi) for steps ``lab_dt_s`` apart."""
         p, s = self.params, self._state
+        k_knee = (p.k_initial_n_per_m - p.k_linear_n_per_m) * p.knee_m
         law = np.array([p.k_linear_n_per_m, p.knee_m, p.linear_limit_m, p.k_stiffening_n_per_m3,
                         p.unloading_exponent, k_knee, p.creep_reference_force_n])
         memory = np.array([float(int(s.branch)), s.delta_m, s.force_ri_n, s.reversal_delta_m, s.reversal_force_n,
                            s.anchor_delta_m, s.anchor_force_n, s.lab_time_s, lab_dt_s])
         exp = math.exp
-        forces, m, phi = compiled_force_path(
-            path, law, lab_dt_s != 0.0 and bool(p.creep), np.array([u.phi_inf for u in p.creep], dtype=float),
-            np.array([exp(-lab_dt_s / u.tau_s) for u in p.creep], dtype=float),
-            np.array([exp(-lab_dt_s / u.tau_recovery_s) for u in p.creep], dtype=float), memory,
-            np.array(s.creep_phi, dtype=float))
-        v = m.tolist()
+        return (law, lab_dt_s != 0.0 and bool(p.creep), np.array([u.phi_inf for u in p.creep], dtype=float),
+                np.array([exp(-lab_dt_s / u.tau_s) for u in p.creep], dtype=float),
+                np.array([exp(-lab_dt_s / u.tau_recovery_s) for u in p.creep], dtype=float), memory,
+                np.array(s.creep_phi, dtype=float))
+
+    def set_kernel_state(self, memory: np.ndarray, phi: np.ndarray) -> None:
+        """Continue from a kernel's memory (the first 9 slots of ``kernel_inputs``'s layout) and creep."""
+        v = memory.tolist()
         self._state = TennisBallState(Branch(int(v[0])), v[1], v[2], v[3], v[4], v[5], v[6], tuple(phi.tolist()),
                                       v[7])
-        out: list[float] = forces.tolist()
-        return out
 
     def state(self) -> TennisBallState:
         """The ball's memory (immutable; give it back to :meth:`restore`)."""
