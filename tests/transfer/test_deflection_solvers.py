@@ -123,3 +123,32 @@ def test_the_three_solvers_give_the_drop_tests_wrenches_to_1e9_newton() -> None:
         assert max(float(np.max(np.abs(a - b))) for a, b in zip(jacobi, other, strict=True)) < 1e-9
     assert runs["secant"][1] < n_jacobi
     assert runs["fused"][1] == 0 and runs["fused"][2] == len(heights)
+
+
+def test_a_row_the_box_certificate_cannot_vouch_for_falls_back_to_the_passes(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The kernel stops at such a row; the glue puts the ball's and the backlash's memory back and the passes
+    solve the motion as if the kernel had not run."""
+    if not kernels.enabled():
+        pytest.skip("the row-by-row solve is a compiled kernel")
+    from rpsdt_cosim.transfer.imperfections import fused_ball
+
+    kernel = fused_ball.ball_plate_rows
+
+    def stops_halfway(q: np.ndarray, *args: object) -> tuple[np.ndarray, ...]:
+        Rb, pb, wrench, pen, _done = kernel(q, *args)
+        return Rb, pb, wrench, pen, q.shape[0] // 2
+
+    heights = [BALL_M - 2e-4, BALL_M - 4e-4]
+    runs = []
+    for broken in (False, True):
+        with _solver(True, broken) as wrenches:  # passes alone, then the kernel that gives up
+            lab = _lab()
+            if broken:
+                monkeypatch.setattr(fused_ball, "ball_plate_rows", stops_halfway)
+            em.DeflectionCounter.reset()
+            for i, z in enumerate(heights, start=1):
+                lab.set_trial(TrialDemand(i, 0.0, Pose([0.0, 0.0, z])))
+            runs.append((wrenches[1:], em.DeflectionCounter.fused, em.DeflectionCounter.passes))
+    (passes_only, fused_0, _), (fell_back, fused_1, passes_1) = runs
+    assert fused_0 == 0 and fused_1 == 0 and passes_1 > 0
+    assert max(float(np.max(np.abs(a - b))) for a, b in zip(passes_only, fell_back, strict=True)) == 0.0
