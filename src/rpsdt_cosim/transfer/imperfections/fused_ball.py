@@ -64,6 +64,25 @@ def _ball(specimen: NormalContactSpecimen, pose_a: Pose) -> Vector:
     return ball
 
 
+_Constants = tuple[Vector, Vector, Vector, Vector, Vector, Vector, Vector, Vector]
+
+
+def _constants(imp: LabImperfections, specimen: NormalContactSpecimen, pose_a: Pose) -> _Constants:
+    """What the kernel takes that no motion changes (stiffness, chain, frames, the ball), built once a lab."""
+    cached = imp.fused_cache
+    if cached is not None and cached[0] is specimen and cached[1] is pose_a:
+        return cast(_Constants, cached[2])
+    r = imp.robots[0]
+    chain = r.true_model._chain_arrays
+    assert chain is not None  # applies() said so
+    stiffness = (np.asarray(r.stiffness, dtype=float) if r.stiffness is not None
+                 else np.full(r.true_model.n_joints, np.inf))
+    consts: _Constants = (stiffness, r.true_model._axis_signs.astype(float), chain[0], chain[1], chain[2], chain[3],
+                          _frames(r, specimen), _ball(specimen, pose_a))
+    imp.fused_cache = (specimen, pose_a, consts)
+    return consts
+
+
 def deflected_ball_path(imp: LabImperfections, specimen: NormalContactSpecimen, q_rows: Vector, w0: Vector,
                         fixed: dict[str, Pose], lab_dt_s: float) -> tuple[PoseBatch, PoseBatch, ContactPath] | None:
     """Poses of A and B and the contact path along motor rows ``q_rows`` (m, N), each row deflected by the
@@ -71,21 +90,17 @@ def deflected_ball_path(imp: LabImperfections, specimen: NormalContactSpecimen, 
     (and both memories as they were) where a row's distance needs FCL."""
     r = imp.robots[0]
     ball_law = cast(TennisBallNormalLaw, specimen.law).law
-    chain = r.true_model._chain_arrays
-    assert chain is not None  # applies() said so
-    axes, trans, rots, has_rot = chain[0], chain[1], chain[2], chain[3]
+    consts = _constants(imp, specimen, fixed["a"])
     law_state, link = ball_law.state(), r.backlash.state() if r.backlash is not None else None
     q = np.ascontiguousarray(q_rows[:, r.station.joints], dtype=float)
     if r.backlash is not None:
         q = np.ascontiguousarray(r.backlash.apply(q, True))
-    stiffness = r.stiffness if r.stiffness is not None else np.full(q.shape[1], np.inf)
     law, creeping, phi_inf, decay, decay_recovery, memory, phi = ball_law.kernel_inputs(lab_dt_s)
     mem = law_memory(memory, phi)
     phi = phi.copy()
     Rb, pb, wrench, pen, done = ball_plate_rows(
         q, np.asarray(w0, dtype=float), np.ascontiguousarray(r.jacobian), np.ascontiguousarray(r.R_base_tcp),
-        np.asarray(stiffness, dtype=float), r.true_model._axis_signs.astype(float), axes, trans, rots, has_rot,
-        _frames(r, specimen), _ball(specimen, fixed["a"]), law, creeping, phi_inf, decay, decay_recovery, mem, phi)
+        *consts, law, creeping, phi_inf, decay, decay_recovery, mem, phi)
     if done < q.shape[0]:
         ball_law.restore(law_state)
         if r.backlash is not None and link is not None:

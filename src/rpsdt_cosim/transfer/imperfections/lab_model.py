@@ -104,6 +104,8 @@ class LabImperfections:
                                        if budget.on("encoder") and self.robots else 0.0)
         # The deflection solver's gain of wrench on deflecting wrench, carried from motion to motion.
         self.deflection_gain = np.zeros((6, 6))
+        # What transfer.imperfections.fused_ball built for this lab once: (specimen, pose of A, arrays).
+        self.fused_cache: tuple[object, Pose, tuple[Vector, ...]] | None = None
         self._R_tare_true = np.eye(3)
         self._R_tare_nominal = np.eye(3)
         if carrier_b is not None:
