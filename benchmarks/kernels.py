@@ -5,7 +5,9 @@ minimum is the least disturbed by other load on the machine); the ratio is refer
 the KUKA's and the IRB 120's forward kinematics at 251 configurations (the nominal chain, and the
 calibrated "true" chain of the error budget, whose placements are all rotated), the backlash play
 operator on 251 x 6 motor angles, the tennis ball's law along 251 compressions, and the probe-drogue
-geometry of 251 poses with the tip on the canopy (the drop test's and the AAR's pseudostep inner loops).
+geometry of 251 poses with the tip on the canopy (the drop test's and the AAR's pseudostep inner loops);
+and a whole deflected drop-test motion 0.4 mm into the ball (``_BatchMonitor._load_deflected``): the fused
+row-by-row kernel (``kernels.deflected_ball``) against the numpy passes it replaces.
 
     python3 benchmarks/kernels.py [--repeats N] [--out FILE]
 """
@@ -76,7 +78,44 @@ def _cases() -> dict[str, Callable[[], object]]:
     R = np.array([p.rotation for p in poses])
     t = np.array([p.position_m for p in poses])
     cases["probe-drogue overlaps (canopy)"] = lambda: batch.overlaps_stacked(R, t)
+    cases["deflected drop-test motion"] = _deflected_motion()
     return cases
+
+
+def _deflected_motion() -> Callable[[], object]:
+    """One motion of the drop test's lab 0.4 mm into the ball, solved again from the same state per call."""
+    from rpsdt_cosim.scenario import load_scenario
+    from rpsdt_cosim.transfer import emulated_monitors as em
+    from rpsdt_cosim.transfer.factory import build_transfer
+    from rpsdt_cosim.transfer.protocol import TrialDemand
+
+    captured: list[tuple[Any, np.ndarray, Any, Any, np.ndarray]] = []
+    solve = em._BatchMonitor._load_deflected
+
+    def capture(self: Any, q: np.ndarray) -> Any:
+        o = self.o
+        captured.append((self, q.copy(), o.specimen.state(), o._imp.state(), o._last_wrench_b.copy()))
+        return solve(self, q)
+
+    em._BatchMonitor._load_deflected = capture  # type: ignore[method-assign]
+    try:
+        scenario = load_scenario(ROOT / "scenarios" / "droptest.toml", ["steps.t_exc_s=2.0", "steps.t_s_s=1.0"])
+        lab = build_transfer(scenario)
+        lab.setup()
+        for i, z in enumerate((0.0671, 0.0669, 0.0667, 0.0665), start=0):
+            lab.set_trial(TrialDemand(i, 0.0, Pose([0.0, 0.0, z])))
+    finally:
+        em._BatchMonitor._load_deflected = solve  # type: ignore[method-assign]
+    monitor, q, spec_state, imp_state, w0 = captured[-1]
+
+    def run() -> object:
+        o = monitor.o
+        o.specimen.restore(spec_state)
+        o._imp.restore(imp_state)
+        o._last_wrench_b = w0.copy()
+        return solve(monitor, q)
+
+    return run
 
 
 def main(argv: list[str] | None = None) -> int:
