@@ -26,10 +26,15 @@ DROPTEST = Path(__file__).resolve().parents[2] / "scenarios" / "droptest.toml"
 BALL_M = 0.067
 
 
-def test_causal_solve_is_the_row_recurrence() -> None:
+@pytest.mark.parametrize("compiled", [True, False])
+def test_causal_solve_is_the_row_recurrence(compiled: bool) -> None:
     rng = np.random.default_rng(3)
     r, gain = rng.normal(size=(40, 6)), 0.3 * rng.normal(size=(6, 6)) / 6.0
-    d = causal_solve(r, gain)
+    previous = kernels.set_enabled(compiled)
+    try:
+        d = causal_solve(r, gain)
+    finally:
+        kernels.set_enabled(previous)
     expected = r.copy()
     for k in range(1, 40):
         expected[k] = r[k] + gain @ expected[k - 1]
@@ -141,7 +146,7 @@ def test_a_row_the_box_certificate_cannot_vouch_for_falls_back_to_the_passes(mon
     heights = [BALL_M - 2e-4, BALL_M - 4e-4]
     runs = []
     for broken in (False, True):
-        with _solver(True, broken) as wrenches:  # passes alone, then the kernel that gives up
+        with _solver(False, broken) as wrenches:  # passes alone, then the kernel that gives up
             lab = _lab()
             if broken:
                 monkeypatch.setattr(fused_ball, "ball_plate_rows", stops_halfway)
@@ -152,3 +157,23 @@ def test_a_row_the_box_certificate_cannot_vouch_for_falls_back_to_the_passes(mon
     (passes_only, fused_0, _), (fell_back, fused_1, passes_1) = runs
     assert fused_0 == 0 and fused_1 == 0 and passes_1 > 0
     assert max(float(np.max(np.abs(a - b))) for a, b in zip(passes_only, fell_back, strict=True)) == 0.0
+
+
+def test_passes_that_do_not_settle_end_in_the_row_by_row_solve(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Passes cut off before they converge (as toggling ones are) hand the motion to the row-by-row solve,
+    whose answer is the fixed point the passes converge to."""
+    heights = [BALL_M - 2e-4, BALL_M - 4e-4, BALL_M - 3e-4]
+    runs = []
+    for cut in (False, True):
+        with _solver(False, False) as wrenches:
+            if cut:
+                monkeypatch.setattr(em, "_MAX_DEFLECTION_PASSES", 2)
+            lab = _lab()
+            em.DeflectionCounter.reset()
+            for i, z in enumerate(heights, start=1):
+                lab.set_trial(TrialDemand(i, 0.0, Pose([0.0, 0.0, z])))
+            runs.append((wrenches[1:], em.DeflectionCounter.row_by_row))
+    (converged, rows_0), (row_by_row, rows_1) = runs
+    assert rows_0 == 0 and rows_1 == len(heights)
+    assert max(float(np.max(np.abs(w))) for w in converged) > 5.0  # the ball is loaded
+    assert max(float(np.max(np.abs(a - b))) for a, b in zip(converged, row_by_row, strict=True)) < 1e-9

@@ -7,7 +7,7 @@ does a whole motion at once (``execute_batch``) and stops at the same cycle.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -21,6 +21,10 @@ if TYPE_CHECKING:
 
 #: Most Jacobi passes of the deflection over one motion (see ``_BatchMonitor._load_deflected``).
 _MAX_DEFLECTION_PASSES = 40
+#: The passes stop once the wrenches that deflect and those that result agree to this (N, N m).
+_DEFLECTION_TOL = 1e-9
+#: Passes after which a residual not halved means the passes toggle rather than converge.
+_STALL_PASSES = 3
 
 
 class DeflectionCounter:
@@ -29,10 +33,11 @@ class DeflectionCounter:
     solves = 0
     passes = 0
     fused = 0  # solves done row by row in one compiled call (no passes)
+    row_by_row = 0  # solves whose passes toggled, finished one row at a time
 
     @classmethod
     def reset(cls) -> None:
-        cls.solves = cls.passes = cls.fused = 0
+        cls.solves = cls.passes = cls.fused = cls.row_by_row = 0
 
 
 class _MotionMonitor:
@@ -100,8 +105,10 @@ class _MotionMonitor:
 class _BatchMonitor:
     """``_MotionMonitor`` for a whole motion at once, as ``RsiControllerEmulator.execute_batch`` calls it."""
 
-    #: Secant steps between the deflection's passes (False: plain Jacobi passes, the reference).
-    deflection_secant = True
+    #: Secant steps between the deflection's passes (``imperfections.deflection``). Off: they cut the
+    #: passes by 11-19 % (AAR, drop test) to the same answers (4e-12 relative in the summaries) but not the
+    #: CPU time (benchmarks/deflection.py); plain Jacobi passes are the reference.
+    deflection_secant = False
     #: The drop test's motions solved row by row in one compiled call where that applies (``fused_ball``).
     fused = True
 
@@ -164,10 +171,11 @@ class _BatchMonitor:
     def _load_deflected(self, q_meas: np.ndarray) -> tuple[PoseBatch, PoseBatch, ContactPath]:
         """Poses deflected by the previous cycle's wrench: passes over the motion until the wrenches that
         deflect agree with those that result to 1e-9 N. A plain (Jacobi) pass is exact one row further and
-        cuts the rest by the gain of wrench on deflecting wrench (~2e-3 on the drop test); the secant
-        steps of ``imperfections.deflection`` cut it by that gain's error instead. The drop test's
-        motions are solved row by row in one compiled call (``imperfections.fused_ball``), the passes
-        staying its reference and the fallback."""
+        cuts the rest by the gain of wrench on deflecting wrench (~2e-3 on the drop test, ~2e-2 on the
+        AAR); the optional secant steps (``imperfections.deflection``) cut it by that gain's error. Passes
+        that toggle instead (a stick/slip switch) end in a row-by-row solve. The drop test's motions are
+        solved row by row in one compiled call (``imperfections.fused_ball``), the passes staying its
+        reference and fallback."""
         o = self.o
         if self.advance and self.fused and fused_ball.applies(o._imp, o.specimen, o._fixed):
             solved = fused_ball.deflected_ball_path(o._imp, cast(NormalContactSpecimen, o.specimen), q_meas,
@@ -180,6 +188,7 @@ class _BatchMonitor:
         w_prev = np.tile(o._last_wrench_b, (q_meas.shape[0], 1))
         mixer = CausalSecant(o._imp.deflection_gain if self.deflection_secant else np.zeros((6, 6)))
         DeflectionCounter.solves += 1
+        residuals: list[float] = []
         for it in range(_MAX_DEFLECTION_PASSES):
             DeflectionCounter.passes += 1
             if it:
@@ -189,12 +198,40 @@ class _BatchMonitor:
             contact = self._evaluate(pa, pb)
             w_next = np.vstack((o._last_wrench_b[None, :], contact.wrench_b[:-1]))
             residual = float(np.max(np.abs(w_next - w_prev), initial=0.0))
-            if residual <= 1e-9:
+            if residual <= _DEFLECTION_TOL:
                 break
+            residuals.append(residual)
+            if self.advance and (it + 1 == _MAX_DEFLECTION_PASSES or (
+                    len(residuals) > _STALL_PASSES and residual > 0.5 * residuals[-1 - _STALL_PASSES])):
+                # The passes toggle (a stick/slip switch at one row: each state's deflection gives the
+                # other); a pass is only sure to be exact one row further, so solve row by row instead.
+                return self._load_row_by_row(q_meas, spec_state, imp_state)
             w_prev = mixer.next(w_prev, w_next, residual) if self.deflection_secant else w_next
         if self.deflection_secant:
             o._imp.deflection_gain = mixer.gain
         return pa, pb, contact
+
+    def _load_row_by_row(self, q_meas: np.ndarray, spec_state: dict[str, Any],
+                         imp_state: dict[str, Any]) -> tuple[PoseBatch, PoseBatch, ContactPath]:
+        """The deflected motion one row at a time, each with the wrench of the row before: the fixed point
+        the passes converge to (``_MotionMonitor``'s order), for a motion they do not settle on."""
+        o = self.o
+        o.specimen.restore(spec_state)
+        o._imp.restore(imp_state)
+        DeflectionCounter.row_by_row += 1
+        w = o._last_wrench_b
+        rows: list[tuple[PoseBatch, PoseBatch, ContactPath]] = []
+        for k in range(q_meas.shape[0]):
+            pa, pb = o._imp.specimen_batches(q_meas[k : k + 1], w[None, :], o._rel_target, o._fixed, True)
+            contact = self._evaluate(pa, pb)
+            rows.append((pa, pb, contact))
+            w = contact.wrench_b[0]
+
+        def stack(batches: list[PoseBatch]) -> PoseBatch:
+            return PoseBatch(np.array([b.rotation[0] for b in batches]), np.array([b.position_m[0] for b in batches]))
+
+        path = ContactPath(np.array([r[2].wrench_b[0] for r in rows]), np.array([r[2].penetration_m[0] for r in rows]))
+        return stack([r[0] for r in rows]), stack([r[1] for r in rows]), path
 
     def _evaluate(self, poses_a: PoseBatch, poses_b: PoseBatch) -> ContactPath:
         o = self.o

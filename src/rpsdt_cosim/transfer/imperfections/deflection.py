@@ -22,6 +22,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from rpsdt_cosim import kernels
+from rpsdt_cosim.kernels.deflection import causal_rows
+
 Vector = np.ndarray
 
 #: A gain at least this large (spectral norm) is not trusted: the series of the Newton step would not shrink.
@@ -32,8 +35,11 @@ _SECANT_RCOND = 1e-4
 
 
 def causal_solve(residual: Vector, gain: Vector) -> Vector:
-    """``d`` (m, 6) with ``d[0] = r[0]``, ``d[k + 1] = r[k + 1] + gain @ d[k]``: the series ``sum (S M)^j r``,
-    exact after m terms, summed until a term is below 1e-16 of ``r``."""
+    """``d`` (m, 6) with ``d[0] = r[0]``, ``d[k + 1] = r[k + 1] + gain @ d[k]``: row by row in a kernel, or
+    (numpy) the series ``sum (S M)^j r``, exact after m terms, summed until a term is below 1e-16 of ``r``."""
+    if kernels.enabled():
+        out: Vector = causal_rows(np.ascontiguousarray(residual, dtype=float), np.ascontiguousarray(gain))
+        return out
     d: Vector = residual.copy()
     term: Vector = residual
     scale = float(np.max(np.abs(residual), initial=0.0))
