@@ -23,8 +23,6 @@ if TYPE_CHECKING:
 _MAX_DEFLECTION_PASSES = 40
 #: The passes stop once the wrenches that deflect and those that result agree to this (N, N m).
 _DEFLECTION_TOL = 1e-9
-#: Passes after which a residual not halved means the passes toggle rather than converge.
-_STALL_PASSES = 3
 
 
 class DeflectionCounter:
@@ -188,7 +186,6 @@ class _BatchMonitor:
         w_prev = np.tile(o._last_wrench_b, (q_meas.shape[0], 1))
         mixer = CausalSecant(o._imp.deflection_gain if self.deflection_secant else np.zeros((6, 6)))
         DeflectionCounter.solves += 1
-        residuals: list[float] = []
         for it in range(_MAX_DEFLECTION_PASSES):
             DeflectionCounter.passes += 1
             if it:
@@ -200,38 +197,45 @@ class _BatchMonitor:
             residual = float(np.max(np.abs(w_next - w_prev), initial=0.0))
             if residual <= _DEFLECTION_TOL:
                 break
-            residuals.append(residual)
-            if self.advance and (it + 1 == _MAX_DEFLECTION_PASSES or (
-                    len(residuals) > _STALL_PASSES and residual > 0.5 * residuals[-1 - _STALL_PASSES])):
-                # The passes toggle (a stick/slip switch at one row: each state's deflection gives the
-                # other); a pass is only sure to be exact one row further, so solve row by row instead.
-                return self._load_row_by_row(q_meas, spec_state, imp_state)
+            if self.advance and it + 1 == _MAX_DEFLECTION_PASSES:
+                # The passes toggle (a stick/slip switch at a late row: each state's deflection gives the
+                # other until the rows before it are exact, one row a pass): the rows from the first
+                # that disagrees, row by row. (A row-by-row AAR motion costs ~30 passes: only at the cap.)
+                first = int(np.argmax(np.max(np.abs(w_next - w_prev), axis=1) > _DEFLECTION_TOL))
+                return self._load_row_by_row(q_meas, spec_state, imp_state, w_prev, first)
             w_prev = mixer.next(w_prev, w_next, residual) if self.deflection_secant else w_next
         if self.deflection_secant:
             o._imp.deflection_gain = mixer.gain
         return pa, pb, contact
 
-    def _load_row_by_row(self, q_meas: np.ndarray, spec_state: dict[str, Any],
-                         imp_state: dict[str, Any]) -> tuple[PoseBatch, PoseBatch, ContactPath]:
-        """The deflected motion one row at a time, each with the wrench of the row before: the fixed point
-        the passes converge to (``_MotionMonitor``'s order), for a motion they do not settle on."""
+    def _load_row_by_row(self, q_meas: np.ndarray, spec_state: dict[str, Any], imp_state: dict[str, Any],
+                         w_trial: np.ndarray, start: int) -> tuple[PoseBatch, PoseBatch, ContactPath]:
+        """The deflected motion one row at a time from row ``start``, each with the wrench of the row before:
+        the fixed point the passes converge to (``_MotionMonitor``'s order), for a motion they do not settle
+        on. The rows before ``start``, where the trial ``w_trial`` already agrees with its result to the
+        tolerance, are loaded at once with it."""
         o = self.o
         o.specimen.restore(spec_state)
         o._imp.restore(imp_state)
         DeflectionCounter.row_by_row += 1
         w = o._last_wrench_b
-        rows: list[tuple[PoseBatch, PoseBatch, ContactPath]] = []
-        for k in range(q_meas.shape[0]):
+        parts: list[tuple[PoseBatch, PoseBatch, ContactPath]] = []
+        if start > 0:
+            pa, pb = o._imp.specimen_batches(q_meas[:start], w_trial[:start], o._rel_target, o._fixed, True)
+            parts.append((pa, pb, self._evaluate(pa, pb)))
+            w = parts[-1][2].wrench_b[-1]
+        for k in range(start, q_meas.shape[0]):
             pa, pb = o._imp.specimen_batches(q_meas[k : k + 1], w[None, :], o._rel_target, o._fixed, True)
-            contact = self._evaluate(pa, pb)
-            rows.append((pa, pb, contact))
-            w = contact.wrench_b[0]
+            parts.append((pa, pb, self._evaluate(pa, pb)))
+            w = parts[-1][2].wrench_b[0]
 
         def stack(batches: list[PoseBatch]) -> PoseBatch:
-            return PoseBatch(np.array([b.rotation[0] for b in batches]), np.array([b.position_m[0] for b in batches]))
+            return PoseBatch(np.concatenate([np.asarray(b.rotation) for b in batches]),
+                             np.concatenate([np.asarray(b.position_m) for b in batches]))
 
-        path = ContactPath(np.array([r[2].wrench_b[0] for r in rows]), np.array([r[2].penetration_m[0] for r in rows]))
-        return stack([r[0] for r in rows]), stack([r[1] for r in rows]), path
+        path = ContactPath(np.concatenate([p[2].wrench_b for p in parts]),
+                           np.concatenate([p[2].penetration_m for p in parts]))
+        return stack([p[0] for p in parts]), stack([p[1] for p in parts]), path
 
     def _evaluate(self, poses_a: PoseBatch, poses_b: PoseBatch) -> ContactPath:
         o = self.o
