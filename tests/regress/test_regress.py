@@ -55,11 +55,15 @@ def _variant(base: Path, tmp_path: Path, extra: list[str]) -> Path:
     return b.path
 
 
-def test_shipped_baselines_pass_as_ci_runs_them(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    code = regress(SCENARIOS, "--out", tmp_path)
-    out, err = capsys.readouterr()
-    assert code == 0, out + err
-    rows = results(tmp_path / "regress.txt")
+def test_shipped_drop_test_baselines_pass(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # The drop test's two baselines, given as files; .ci/run checks every shipped baseline right after the
+    # suite (`regress scenarios/`), so running them all here too only doubled CI's longest step.
+    rows: dict[str, str] = {}
+    for name in ("droptest", "droptest_ideal_spring"):
+        code = regress(SCENARIOS / "baselines" / f"{name}.toml", "--out", tmp_path / name)
+        out, err = capsys.readouterr()
+        assert code == 0, out + err
+        rows.update(results(tmp_path / name / "regress.txt"))
     assert rows and set(rows.values()) == {"pass"}
     assert {"status", "peak_contact_force_n", "first_impact_time_s", "rebound_heights_m.0"} <= set(rows)
     assert "channel plate_z (/substructure/plate z)" in rows
