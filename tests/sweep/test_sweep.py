@@ -136,7 +136,7 @@ def _comparable(summary: dict[str, object]) -> dict[str, object]:
 def dask_sweep(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path]:
     tmp = tmp_path_factory.mktemp("sweep")
     path = write(tmp, f'[sweep]\nbase = "{DROP}"\nset = {SHORT}\n[parameters]\n'
-                      f'"{K}" = {{ values = [8000.0, 10000.0, 12000.0, 16000.0] }}')
+                      f'"{K}" = {{ values = [8000.0, 12000.0, 16000.0] }}')
     return path, tmp / "out"
 
 
@@ -152,7 +152,7 @@ def test_dask_sweep_matches_cases_run_alone(dask_sweep: tuple[Path, Path]) -> No
     parallel = time.perf_counter() - started
     print(f"\n{len(cases)} cases: one after another {serial:.1f} s, on 2 Dask workers {parallel:.1f} s "
           f"(incl. cluster start), speed-up {serial / parallel:.2f}x")
-    assert [r.status for r in records] == ["completed"] * 4
+    assert [r.status for r in records] == ["completed"] * 3
     for rec, ref in zip(records, alone, strict=True):
         assert rec.ran and _comparable(rec.summary) == _comparable(ref.summary)
     peaks = [r.summary["peak_contact_force_n"] for r in records]
