@@ -144,7 +144,10 @@ def table_text(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def run_ladder(path: Path, ladder_s: list[float], overrides: list[str], out_dir: Path) -> list[dict[str, Any]]:
+def run_ladder(path: Path, ladder_s: list[float], overrides: list[str], out_dir: Path,
+               strict: bool = True) -> list[dict[str, Any]]:
+    """One row of headline metrics per rung. A rung that does not complete raises ``RpsdtError`` when
+    ``strict``; otherwise its row (of the run so far) carries the status, for a baseline to flag."""
     from rpsdt_cosim.runner import run_scenario
     from rpsdt_cosim.scenario.load import load_scenario
 
@@ -152,9 +155,9 @@ def run_ladder(path: Path, ladder_s: list[float], overrides: list[str], out_dir:
     for h in ladder_s:
         sc = load_scenario(path, [*overrides, f"steps.h_c={h!r}"])
         outcome = run_scenario(sc, out_dir / f"h_c_{h * 1e3:g}ms", figures=False, progress=False)
-        if outcome.status != "completed":
+        if strict and outcome.status != "completed":
             raise RpsdtError(f"{path}: the run at h_c = {h:g} s ended '{outcome.status}': {outcome.message}")
-        row = headline(outcome.summary, outcome.history)
+        row = {"status": outcome.status, **headline(outcome.summary, outcome.history)}
         row["h_c_ms"] = h * 1e3
         rows.append(row)
         print(f"converge: h_c = {h * 1e3:g} ms done ({outcome.summary.get('wall_time_s', 0):.1f} s)", file=sys.stderr)
@@ -185,55 +188,80 @@ def converge_figure(rows: list[dict[str, Any]], path: Path) -> Path:
     return path
 
 
+def ladder_overrides(overrides: list[str], transfer: str | None) -> list[str]:
+    """The overrides every rung runs with: the transfer (ideal unless asked), no figures, no reference."""
+    return [*overrides, f"transfer.kind={transfer or 'ideal'}", "outputs.figures=false",
+            "outputs.reference_experiment=false"]
+
+
+def default_ladder(path: Path, overrides: list[str], levels: int) -> list[float]:
+    """The scenario's h_c and ``levels - 1`` halvings (s)."""
+    from rpsdt_cosim.scenario.load import load_scenario
+
+    h0 = load_scenario(path, overrides).steps.h_c_ticks * 1e-9
+    return [h0 / 2**k for k in range(levels)]
+
+
+def ladder_result(rows: list[dict[str, Any]], tolerance: float) -> dict[str, Any]:
+    """The ladder's rows, verdict, reasons and Richardson estimates, JSON-ready (``converge.json``, and what
+    a ``regress`` converge baseline compares)."""
+    v = verdict(rows, tolerance)
+    est: dict[str, Any] = {}
+    for key in ("peak_contact_force_n", "docked_scatter_n"):
+        vals = [x for r in rows if isinstance(x := r.get(key), float)]
+        fit = richardson(vals) if len(vals) == len(rows) else None
+        if fit is not None:
+            est[key] = {"limit": fit[0], "order": fit[1] if math.isfinite(fit[1]) else None}
+    return {"rows": rows, "converged": v.converged, "reasons": v.reasons, "tolerance": tolerance,
+            "richardson": est}
+
+
+def report_text(result: dict[str, Any]) -> str:
+    rows = result["rows"]
+    text = [table_text(rows), ""]
+    for key, fit in result["richardson"].items():
+        order = "inf" if fit["order"] is None else f"{fit['order']:.2g}"
+        text.append(f"Richardson limit of {key}: {fit['limit']:.4g} (observed order {order})")
+    text.append(f"verdict: h_c = {rows[0]['h_c_ms']:g} ms is "
+                + ("converged" if result["converged"] else "NOT converged")
+                + f" against h_c = {rows[-1]['h_c_ms']:g} ms (tolerance {100 * result['tolerance']:g} %)"
+                + ("" if result["converged"] else ": " + "; ".join(result["reasons"])))
+    return "\n".join(text)
+
+
+def check_ladder(ladder: list[float], where: str) -> None:
+    if len(ladder) < 2 or any(not (h > 0.0) for h in ladder):
+        raise RpsdtError(f"{where}: a ladder needs at least two steps, each > 0 (s), coarse first; got {ladder}.")
+
+
 def converge_cli(args: argparse.Namespace) -> int:
     from rpsdt_cosim.scenario.load import load_scenario
 
     path = Path(args.scenario)
-    overrides = list(args.set or [])
-    if args.transfer:
-        overrides.append(f"transfer.kind={args.transfer}")
-    else:
-        overrides.append("transfer.kind=ideal")
-    overrides.append("outputs.figures=false")
-    overrides.append("outputs.reference_experiment=false")
+    overrides = ladder_overrides(list(args.set or []), args.transfer)
     try:
         sc = load_scenario(path, overrides)
-        if args.h_c:
-            ladder = [float(x) for x in args.h_c]
-        else:
-            h0 = sc.steps.h_c_ticks * 1e-9
-            ladder = [h0 / 2**k for k in range(args.levels)]
-        if any(not (h > 0.0) for h in ladder):
-            raise RpsdtError(f"converge --h-c: every step must be > 0, got {ladder}.")
+        ladder = [float(x) for x in args.h_c] if args.h_c else default_ladder(path, overrides, args.levels)
+        check_ladder(ladder, "converge --h-c")
         out = Path(args.out) if args.out else Path("runs") / f"converge_{sc.name}"
         rows = run_ladder(path, ladder, overrides, out)
     except RpsdtError as exc:
         print(f"rpsdt-cosim: {exc}", file=sys.stderr)
         return exc.exit_code
-    text = [table_text(rows), ""]
-    for key in ("peak_contact_force_n", "docked_scatter_n"):
-        vals = [v for r in rows if isinstance(v := r.get(key), float)]
-        if len(vals) == len(rows):
-            est = richardson(vals)
-            if est is not None:
-                text.append(f"Richardson limit of {key}: {est[0]:.4g} (observed order {est[1]:.2g})")
-    v = verdict(rows, args.tolerance)
-    text.append(f"verdict: h_c = {rows[0]['h_c_ms']:g} ms is " + ("converged" if v.converged else "NOT converged")
-                + f" against h_c = {rows[-1]['h_c_ms']:g} ms (tolerance {100 * args.tolerance:g} %)"
-                + ("" if v.converged else ": " + "; ".join(v.reasons)))
-    report = "\n".join(text)
+    result = ladder_result(rows, args.tolerance)
+    report = report_text(result)
     print(report)
     (out / "converge.txt").write_text(report + "\n", encoding="utf-8")
-    (out / "converge.json").write_text(json.dumps({"rows": rows, "converged": v.converged, "reasons": v.reasons},
-                                                  indent=1, default=float), encoding="utf-8")
+    (out / "converge.json").write_text(json.dumps(result, indent=1, default=float), encoding="utf-8")
     converge_figure(rows, out / "converge.png")
-    return 0 if v.converged else 1
+    return 0 if result["converged"] else 1
 
 
 def add_parser(sub: Any) -> None:
     p = sub.add_parser("converge", help="run a scenario at a ladder of contact steps h_c and judge convergence")
     p.add_argument("scenario")
-    p.add_argument("--h-c", nargs="+", metavar="S", help="the ladder of h_c (s), coarse first; default: halvings")
+    p.add_argument("--h-c", nargs="+", type=float, metavar="S",
+                   help="the ladder of h_c (s), coarse first; default: halvings")
     p.add_argument("--levels", type=int, default=4, help="rungs of the default ladder (h_c, h_c/2, ...)")
     p.add_argument("--transfer", choices=("ideal", "emulated"), help="transfer system (default ideal)")
     p.add_argument("--tolerance", type=float, default=0.03, help="relative tolerance on the peak force")

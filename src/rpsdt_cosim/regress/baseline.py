@@ -21,6 +21,10 @@ like code::
     times_s = [...]
     values = [...]
 
+A converge baseline has a ``[converge]`` table (``h_c`` ladder, ``transfer``, ``tolerance``) instead of
+channels: its metrics are the keys of the ladder's result (``converged``, ``rows.0.peak_contact_force_n``,
+``richardson.peak_contact_force_n.limit``; see ``regress.ladder``).
+
 Reading validates every key and raises ``ScenarioError`` naming the file and the dotted key.
 """
 
@@ -86,7 +90,12 @@ _CHANNEL = Table({
     "times_s": Field("floats", default=None),
     "values": Field("floats", default=None),
 })
-_TOP = ("baseline", "metrics", "channels")
+_CONVERGE = Table({
+    "h_c": Field("floats", length=None, positive=True, doc="the ladder of contact steps (s), coarse first"),
+    "transfer": Field("str", default="ideal", choices=("ideal", "emulated"), doc="transfer system of every rung"),
+    "tolerance": Field("float", default=0.03, positive=True, doc="relative tolerance of the verdict's peak force"),
+})
+_TOP = ("baseline", "metrics", "channels", "converge")
 _STATS = ("min", "max", "mean", "rms")
 _BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
 
@@ -135,6 +144,15 @@ class ChannelSpec:
         return bool(self.times_s)
 
 
+@dataclass(frozen=True)
+class ConvergeSpec:
+    """``[converge]``: the baseline is a convergence ladder (``rpsdt-cosim converge``) of its scenario."""
+
+    h_c_s: tuple[float, ...]
+    transfer: str = "ideal"
+    tolerance: float = 0.03
+
+
 @dataclass
 class Baseline:
     """A parsed baseline file. ``scenario_path`` is resolved; ``scenario`` is the text as written."""
@@ -149,6 +167,7 @@ class Baseline:
     header_comment: str = ""
     metrics: dict[str, MetricSpec] = field(default_factory=dict)
     channels: dict[str, ChannelSpec] = field(default_factory=dict)
+    converge: ConvergeSpec | None = None
 
     @property
     def scenario_path(self) -> Path:
@@ -230,6 +249,8 @@ def read_baseline(path: Path) -> Baseline:
     if not base.scenario_path.is_file():
         raise where.error(f"the scenario file {base.scenario_path} does not exist (the path is relative to "
                           "the baseline file).", "baseline", "scenario")
+    if "converge" in raw:
+        base.converge = _converge(raw, where)
     for name, table in _metric_leaves(raw.get("metrics", {}), where.child("metrics"), []):
         mw = where.child("metrics").child(name)
         if base.excluded(name):
@@ -260,6 +281,21 @@ def read_baseline(path: Path) -> Baseline:
         base.channels[name] = ChannelSpec(c["topic"], c["key"], c["index"], c["abs"], c["rel"], c["note"],
                                           stats, list(times), list(values))
     return base
+
+
+def _converge(raw: dict[str, Any], where: Where) -> ConvergeSpec:
+    c = validate_table(_CONVERGE, raw["converge"], where.child("converge"))
+    ladder = tuple(c["h_c"])
+    if len(ladder) < 2:
+        raise where.error(f"a ladder needs at least two contact steps (s), coarse first; got {list(ladder)}.",
+                          "converge", "h_c")
+    if any(b >= a for a, b in itertools.pairwise(ladder)):
+        raise where.error(f"the steps must decrease (coarse first, the finest is the reference); got {list(ladder)}.",
+                          "converge", "h_c")
+    if raw.get("channels"):
+        raise where.error("a converge baseline compares the ladder's metrics; remove the [channels] tables "
+                          "(or the [converge] table, for a baseline of one run).", "channels")
+    return ConvergeSpec(ladder, c["transfer"], c["tolerance"])
 
 
 def _metric_leaves(node: Any, where: Where, prefix: list[str]) -> list[tuple[str, dict[str, Any]]]:
@@ -326,6 +362,10 @@ def dumps_baseline(base: Baseline) -> str:
     head["created"] = _date(base.created)
     head["rpsdt_cosim"] = base.version
     out += [f"{k} = {_scalar(v)}" for k, v in head.items()]
+    if base.converge is not None:
+        c = base.converge
+        out += ["", "[converge]", f"h_c = {_scalar(list(c.h_c_s))}", f"transfer = {_scalar(c.transfer)}",
+                f"tolerance = {_scalar(c.tolerance)}"]
     out += ["", "[metrics]"]
     for name, m in base.metrics.items():
         items: dict[str, Any] = {"null": True} if m.null else {"value": m.value}

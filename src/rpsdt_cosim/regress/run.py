@@ -45,6 +45,7 @@ from rpsdt_cosim.regress.compare import (
     markdown_table,
     snapshot_channel,
 )
+from rpsdt_cosim.regress.ladder import run_converge
 from rpsdt_cosim.runner import RunOutcome, load_checked, run_scenario
 from rpsdt_cosim.scenario import Scenario
 
@@ -159,14 +160,19 @@ def _check_stored(base: Baseline) -> None:
                                 f"rpsdt-cosim regress {base.path} --update.")
 
 
-def _run(target: Target, overrides: list[str], out: Path, stream: TextIO) -> tuple[Scenario, Flat, RunLog]:
-    """Run the target's scenario (no figures, no progress); return it, its flat summary and its log."""
+def _run(target: Target, overrides: list[str], out: Path, stream: TextIO) -> tuple[Scenario, Flat, RunLog | None]:
+    """Run the target's scenario (no figures, no progress); return it, its flat summary and its log.
+
+    For a converge baseline: the ladder's flat result, and no log (it has no channels).
+    """
     where = target.path if target.baseline is not None else target.scenario_path
     try:
         sc = load_checked(target.scenario_path, overrides)
     except ScenarioError as exc:
         what = f"with the overrides {', '.join(overrides)} " if overrides else ""
         raise ScenarioError(f"{where}: its scenario {what}is not valid: {exc}") from exc
+    if target.baseline is not None and target.baseline.converge is not None:
+        return sc, run_converge(where, target.scenario_path, overrides, target.baseline.converge, out, stream), None
     shown = f" with {' '.join(overrides)}" if overrides else ""
     stream.write(f"regress: {target.path.stem}: running {target.scenario_path.name}{shown}\n")
     stream.flush()
@@ -204,7 +210,7 @@ def default_channels(sc: Scenario) -> dict[str, ChannelSpec]:
     return channels
 
 
-def refreshed(target: Target, sc: Scenario, flat: Flat, log: RunLog, overrides: list[str]) -> Baseline:
+def refreshed(target: Target, sc: Scenario, flat: Flat, log: RunLog | None, overrides: list[str]) -> Baseline:
     """The baseline rewritten from a fresh run: values refreshed, tolerances and notes kept."""
     old = target.baseline or Baseline(
         path=target.path, scenario=scenario_reference(target.path, target.scenario_path),
@@ -212,13 +218,13 @@ def refreshed(target: Target, sc: Scenario, flat: Flat, log: RunLog, overrides: 
     metrics = {name: _metric(value, old.metrics.get(name)) for name, value in flat.items() if not old.excluded(name)}
     try:
         channels = {name: snapshot_channel(spec, log, len(spec.times_s) or DEFAULT_POINTS)
-                    for name, spec in old.channels.items()}
+                    for name, spec in old.channels.items()} if log is not None else {}
     except KeyError as exc:
         raise ScenarioError(f"{target.path}: a channel is not in the run log: {str(exc).strip(chr(39))}") from exc
     return Baseline(path=old.path, scenario=old.scenario, overrides=overrides,
                     created=datetime.date.today().isoformat(), version=__version__, note=old.note,
                     exclude=old.exclude, header_comment=old.header_comment,
-                    metrics=metrics, channels=channels)
+                    metrics=metrics, channels=channels, converge=old.converge)
 
 
 def _update(target: Target, options: RegressOptions, stream: TextIO, report: Report) -> None:
@@ -232,8 +238,10 @@ def _update(target: Target, options: RegressOptions, stream: TextIO, report: Rep
     removed = [n for n in before if n not in new.metrics]
     stream.write(f"regress: wrote {new.path} ({len(new.metrics)} metrics, {len(new.channels)} channel(s); "
                  f"{len(added)} new, {len(removed)} removed{': ' + ', '.join(removed) if removed else ''})\n")
-    if flat.get("status") != "completed":
-        report.notes.append(f"{new.path}: written from a run that ended with status {flat.get('status')!r}.")
+    statuses = {v for k, v in flat.items() if k == "status" or (k.startswith("rows.") and k.endswith(".status"))}
+    if statuses != {"completed"}:
+        shown = ", ".join(sorted(str(v) for v in statuses))
+        report.notes.append(f"{new.path}: written from a run that ended with status {shown}.")
 
 
 def _compare(target: Target, options: RegressOptions, stream: TextIO, report: Report) -> None:
@@ -242,6 +250,7 @@ def _compare(target: Target, options: RegressOptions, stream: TextIO, report: Re
     _, flat, log = _run(target, base.overrides, options.out_dir / base.name, stream)
     rows, new = compare_metrics(base, flat)
     for name, spec in base.channels.items():
+        assert log is not None  # a converge baseline has no channels (read_baseline refuses them)
         rows.extend(compare_channel(base.name, name, spec, log))
     report.checks.extend(rows)
     failing = [r for r in rows if not r.passed]
