@@ -55,6 +55,8 @@ class StepEnergy:
     measured_j: float
     error_j: float
     exchanged_j: float
+    #: Standard deviation of applied_j - measured_j that the measurements' scatter explains (master/noise.py).
+    noise_j: float = 0.0
 
     @property
     def error_rel(self) -> float:
@@ -70,19 +72,20 @@ class EnergyMonitor:
     n_steps: int = 0
 
     def close(self, applied: tuple[np.ndarray, np.ndarray], measured: tuple[np.ndarray, np.ndarray],
-              dq: np.ndarray) -> StepEnergy:
+              dq: np.ndarray, noise_j: float = 0.0) -> StepEnergy:
         """Close one step: the applied wrench at its start and end, the measured one at its start and end
-        (zero at the end when the bodies separated) and the relative displacement over it."""
+        (zero at the end when the bodies separated), the relative displacement over it, and the scatter
+        of its error (for the h_c controller; not booked)."""
         work_applied = 0.5 * float(np.dot(applied[0] + applied[1], dq))
         work_measured = 0.5 * float(np.dot(measured[0] + measured[1], dq))
-        return self.add(work_applied, work_measured)
+        return self.add(work_applied, work_measured, noise_j)
 
-    def add(self, applied: float, measured: float) -> StepEnergy:
+    def add(self, applied: float, measured: float, noise_j: float = 0.0) -> StepEnergy:
         """Add one step's applied and measured-path work (J)."""
         self.error_j += applied - measured
         self.exchanged_j += abs(measured)
         self.n_steps += 1
-        return StepEnergy(applied, measured, self.error_j, self.exchanged_j)
+        return StepEnergy(applied, measured, self.error_j, self.exchanged_j, noise_j)
 
     @property
     def error_rel(self) -> float:

@@ -17,6 +17,7 @@ import numpy as np
 
 from rpsdt_cosim.master.coupling import Coupling, Plan, own_displacement, stiffness_role
 from rpsdt_cosim.master.energy import EnergyMonitor, StepEnergy, displacement
+from rpsdt_cosim.master.noise import WrenchScatter, noise_gain2
 from rpsdt_cosim.scenario.spec import WRENCH_ROLES
 from rpsdt_cosim.spatial import Pose, Wrench
 
@@ -44,14 +45,19 @@ class _OpenStep:
     rel: Pose
     b: tuple[np.ndarray, np.ndarray]
     h_s: float
+    #: g^2 of master/noise.py: how the measurements' scatter enters this step's energy error.
+    gain2: float = 2.0
 
 
 class Interface:
     """Applies the measured wrench by the scenario's scheme and keeps the energy books."""
 
     def __init__(self, scheme: str, sub_b: InputSink, sub_a: InputSink | None,
-                 k0_diagonal: tuple[float, ...] = (), note: Callable[[str], None] | None = None) -> None:
+                 k0_diagonal: tuple[float, ...] = (), note: Callable[[str], None] | None = None,
+                 scatter: WrenchScatter | None = None) -> None:
         self.sub_b, self.sub_a = sub_b, sub_a
+        #: The measured wrench's scatter, for the h_c controller (None: no scatter, as with the ideal transfer).
+        self.scatter = scatter
         roles = set(sub_b.input_roles)
         self._k_roles = [(w, q, stiffness_role(w, q)) for w in range(6) for q in range(6)
                          if stiffness_role(w, q) in roles]
@@ -77,9 +83,15 @@ class Interface:
         rel = pose_a.inverse() @ pose_b
         w = wrench.as_array()
         b = (pose_b.position_m, pose_b.rotation)
+        if self.scatter is not None:
+            self.scatter.observe(w)
         closed = self._close(rel, b, w)
         plan = self.coupling.plan(t, h_s, w, *b)
-        self._open = _OpenStep(w, plan, rel, b, h_s)
+        prev = self._open
+        extrapolated = (self.scheme != "zoh" and prev is not None and prev.h_s > 0.0 and bool(np.any(w))
+                        and bool(np.any(prev.measured)))
+        gain2 = noise_gain2(extrapolated, h_s / prev.h_s if extrapolated and prev is not None else 0.0)
+        self._open = _OpenStep(w, plan, rel, b, h_s, gain2)
         self._write(plan, rel)
         return closed
 
@@ -88,6 +100,8 @@ class Interface:
         closed = self._close(pose_a.inverse() @ pose_b, (pose_b.position_m, pose_b.rotation), np.zeros(6))
         self._open = None
         self.coupling.end_zone()
+        if self.scatter is not None:
+            self.scatter.zone_ended()
         return closed
 
     def clear(self) -> None:
@@ -102,7 +116,8 @@ class Interface:
             return None
         dq = displacement(o.rel, rel)
         applied = o.plan.applied(o.h_s, own_displacement(o.b, b))
-        return self.energy.close(applied, (o.measured, w_end), dq)
+        noise = self.scatter.work_sigma(dq, o.gain2) if self.scatter is not None else 0.0
+        return self.energy.close(applied, (o.measured, w_end), dq, noise)
 
     def _write(self, plan: Plan, rel: Pose) -> None:
         self.sub_b.set_inputs(_roles(plan.start))
@@ -132,15 +147,18 @@ class Interface:
         o = self._open
         return {"energy": self.energy.snapshot(), "coupling": self.coupling.snapshot(),
                 "extras_set": self._extras_set,
+                "scatter": None if self.scatter is None else self.scatter.snapshot(),
                 "open": None if o is None else {"measured": o.measured.tolist(), "plan": o.plan.to_json(),
                                                 "rel": o.rel.to_list(), "b_position": o.b[0].tolist(),
-                                                "b_rotation": o.b[1].tolist(), "h_s": o.h_s}}
+                                                "b_rotation": o.b[1].tolist(), "h_s": o.h_s, "gain2": o.gain2}}
 
     def restore(self, snap: dict[str, Any]) -> None:
         self.energy.restore(snap["energy"])
         self.coupling.restore(snap["coupling"])
         self._extras_set = bool(snap["extras_set"])
+        if self.scatter is not None and snap.get("scatter") is not None:
+            self.scatter.restore(snap["scatter"])
         o = snap["open"]
         self._open = None if o is None else _OpenStep(
             np.array(o["measured"]), Plan.from_json(o["plan"]), Pose.from_list(o["rel"]),
-            (np.array(o["b_position"]), np.array(o["b_rotation"])), float(o["h_s"]))
+            (np.array(o["b_position"]), np.array(o["b_rotation"])), float(o["h_s"]), float(o.get("gain2", 2.0)))

@@ -28,6 +28,7 @@ from rpsdt_cosim.master.bodies import BodyPoseReader
 from rpsdt_cosim.master.energy import StepEnergy
 from rpsdt_cosim.master.history import PseudostepRecord, RunHistory
 from rpsdt_cosim.master.interface import Interface
+from rpsdt_cosim.master.noise import WrenchScatter, sensor_floor
 from rpsdt_cosim.master.state import (
     CONTACT,
     FREE,
@@ -112,10 +113,13 @@ class Master:
         self._skip_above_m = scenario.steps.near_contact_m + GAP_BOUND_MARGIN_M
         # The coupling scheme and the interface energy monitor (master/interface.py); zoh writes what the
         # master always wrote.
-        self.interface = Interface(scenario.steps.coupling, self._sub_b, self._sub_a, scenario.steps.coupling_k0,
-                                   note=self._note)
-        self.state.coupling = self.interface.scheme
         ad = scenario.steps.adaptive_h_c
+        # The measured wrench's scatter matters only to the h_c controller; the ideal transfer has none.
+        scatter = (WrenchScatter(sensor_floor(scenario.transfer), robust=scenario.transfer.kind != "ideal")
+                   if ad is not None else None)
+        self.interface = Interface(scenario.steps.coupling, self._sub_b, self._sub_a, scenario.steps.coupling_k0,
+                                   note=self._note, scatter=scatter)
+        self.state.coupling = self.interface.scheme
         self.h_c_control: ContactStepController | None = (
             ContactStepController(ad, scenario.steps.h_c_ticks, order=1 if self.interface.scheme == "zoh" else 2)
             if ad is not None else None)
@@ -215,7 +219,7 @@ class Master:
         if closed is not None:
             st.interface_energy_error_j, st.interface_energy_exchanged_j = closed.error_j, closed.exchanged_j
             if self.h_c_control is not None:
-                self.h_c_control.observe(closed)
+                self.h_c_control.observe(closed, touching=bool(np.any(daq.wrench_b_sim.as_array())))
         st.n_pseudo_steps += 1
         st.lab_time_s += daq.lab_time_s
         st.peak_force_n = max(st.peak_force_n, daq.wrench_b_sim.force_magnitude_n)

@@ -2,15 +2,22 @@
 controller does (ECCO, Sadjina et al. 2017), but without rejecting steps: a pseudostep is never measured
 again, so the error of the step just taken sets only the next one.
 
-Per closed step the error indicator is e = |A - M| / (|M| + floor), the energy the coupling added relative
-to the energy exchanged in the step (the floor, 1 % of the zone's mean |M| per step, keeps turning points,
-where M passes through zero, from reading as violent). The next step is
+Per closed step the error indicator is e = max(0, |A - M| - NOISE_SIGMAS * sigma_w) / (|M| + floor), the
+energy the coupling added relative to the energy exchanged in the step, less what the measurements'
+scatter explains (sigma_w, master/noise.py: zero with the ideal transfer; with the emulated lab the F/T
+noise and the robots' scatter, which would otherwise read every quiet step as inaccurate and pin h_c at
+its minimum). The floor, 1 % of the zone's mean |M| per step, keeps turning points, where M passes
+through zero, from reading as violent. The next step is
 
     h_next = h * clamp(safety * (tolerance / e) ** (1 / p), max_decrease, max_increase)
 
 with p the order of e in h (1 for the hold, whose relative error per step ~ dq / q; 2 for the predictor and
-stiffness schemes), rounded down to the tick grid and kept within [h_c_min, h_c_max]. Each contact zone
-starts at the smallest step (the onset of contact is where it is most violent).
+stiffness schemes), rounded down to the tick grid and kept within [h_c_min, h_c_max].
+
+Steps without a contact force (the near-contact approach, a bounce's flight inside the zone) exchange no
+energy, so e = 0 there says nothing: they take the scenario's h_c (within the limits) instead of growing,
+and the first step after a touch starts again from h_c_min (the onset is where the contact is most
+violent). Otherwise the approach would grow h_c to its maximum before every touch.
 """
 
 from __future__ import annotations
@@ -21,6 +28,9 @@ from rpsdt_cosim.master.energy import StepEnergy
 from rpsdt_cosim.scenario.model import AdaptiveHcSpec
 
 FLOOR_FRACTION = 0.01
+#: How many standard deviations of scattered work a step's error may be before it counts (a 3-sigma band:
+#: quiet steps read as exact ~99.7 % of the time, an error well above the scatter is cut by the band only).
+NOISE_SIGMAS = 3.0
 
 
 @dataclass
@@ -31,7 +41,7 @@ class ContactStepController:
     _h: int = 0
     _sum_abs: float = 0.0
     _n: int = 0
-    _last_measured_total: float | None = None
+    _touching: bool = False
     history: list[int] = field(default_factory=list)
 
     def __post_init__(self) -> None:
@@ -40,6 +50,7 @@ class ContactStepController:
     def zone_ended(self) -> None:
         self._h = self.spec.min_ticks
         self._sum_abs, self._n = 0.0, 0
+        self._touching = True  # the zone's first step is already at h_c_min
 
     def next_ticks(self) -> int:
         """The step (ticks) of the pseudostep about to start."""
@@ -48,7 +59,7 @@ class ContactStepController:
 
     def indicator(self, closed: StepEnergy) -> float:
         """The error indicator e of one closed step."""
-        err = abs(closed.applied_j - closed.measured_j)
+        err = max(0.0, abs(closed.applied_j - closed.measured_j) - NOISE_SIGMAS * closed.noise_j)
         m = abs(closed.measured_j)
         self._sum_abs += m
         self._n += 1
@@ -57,9 +68,16 @@ class ContactStepController:
             return 0.0
         return err / (m + floor)
 
-    def observe(self, closed: StepEnergy) -> None:
-        """The step that just ended: choose the next one."""
+    def observe(self, closed: StepEnergy, touching: bool = True) -> None:
+        """The step that just ended, and whether the wrench measured at its end is a contact: choose the next."""
         sp = self.spec
+        was, self._touching = self._touching, touching
+        if not touching:
+            self._h = min(sp.max_ticks, max(sp.min_ticks, self.h_c_ticks // sp.grid_ticks * sp.grid_ticks))
+            return
+        if not was:
+            self._h = sp.min_ticks
+            return
         e = self.indicator(closed)
         factor = sp.max_increase if e <= 0.0 else sp.safety * (sp.tolerance / e) ** (1.0 / self.order)
         factor = min(sp.max_increase, max(sp.max_decrease, factor))
@@ -67,7 +85,8 @@ class ContactStepController:
         self._h = min(sp.max_ticks, max(sp.min_ticks, h))
 
     def snapshot(self) -> dict[str, float]:
-        return {"h": self._h, "sum_abs": self._sum_abs, "n": self._n}
+        return {"h": self._h, "sum_abs": self._sum_abs, "n": self._n, "touching": float(self._touching)}
 
     def restore(self, snap: dict[str, float]) -> None:
         self._h, self._sum_abs, self._n = int(snap["h"]), float(snap["sum_abs"]), int(snap["n"])
+        self._touching = bool(snap.get("touching", 1.0))

@@ -363,9 +363,9 @@ def dumps_baseline(base: Baseline) -> str:
     head["rpsdt_cosim"] = base.version
     out += [f"{k} = {_scalar(v)}" for k, v in head.items()]
     if base.converge is not None:
-        c = base.converge
-        out += ["", "[converge]", f"h_c = {_scalar(list(c.h_c_s))}", f"transfer = {_scalar(c.transfer)}",
-                f"tolerance = {_scalar(c.tolerance)}"]
+        cv = base.converge
+        out += ["", "[converge]", f"h_c = {_scalar(list(cv.h_c_s))}", f"transfer = {_scalar(cv.transfer)}",
+                f"tolerance = {_scalar(cv.tolerance)}"]
     out += ["", "[metrics]"]
     for name, m in base.metrics.items():
         items: dict[str, Any] = {"null": True} if m.null else {"value": m.value}
