@@ -155,3 +155,26 @@ def test_steps_without_a_contact_force_take_the_scenarios_h_c_and_a_touch_restar
         c.observe(free if not touching else StepEnergy(1.0, 1.0, 0.0, 0.0), touching=touching)
         seq.append(c.next_ticks())
     assert seq == [250_000, 500_000, 500_000, 500_000, 250_000, 500_000, 1_000_000, 1_000_000, 500_000, 250_000]
+
+
+def test_the_approach_halves_the_time_to_the_touch_with_each_step() -> None:
+    """Closing at 1.5 m/s from 12 mm: each force-free step takes half the predicted time to the touch
+    (gap / v), within [h_c_min, h_c]; an opening gap takes h_c."""
+    c = ContactStepController(spec(), h_c_ticks=5_000_000, order=2)  # the scenario's h_c above h_c_max
+    v, t, gap, steps, gaps = 1.5, 0.0, 0.012, [], []
+    c.observe(None, touching=False, gap=(t, gap))
+    while gap > 0.0:
+        h = c.next_ticks()
+        steps.append(h)
+        gaps.append(gap)
+        t, gap = t + h * 1e-9, gap - v * h * 1e-9
+        c.observe(None, touching=gap <= 0.0, gap=(t, gap))
+    # no closing speed yet: h_c_min; then 0.5 gap / v (4 ms at first, capped at h_c_max) down to h_c_min
+    assert steps[0] == 250_000 and steps[1] == 1_000_000
+    assert all(h <= max(250_000, 0.5 * g / v * 1e9) for h, g in zip(steps[1:], gaps[1:], strict=True))
+    assert steps[-6:] == [1_000_000, 750_000, 500_000, 250_000, 250_000, 250_000]  # halving to the touch
+    assert len(steps) < 16  # 8 ms of approach, against 32 steps of h_c_min
+    assert c.next_ticks() == 250_000  # touched: restart at the minimum
+    c.observe(StepEnergy(1.0, 1.0, 0.0, 0.0), touching=False, gap=(t + 1e-3, 0.001))  # separated
+    c.observe(None, touching=False, gap=(t + 2e-3, 0.002))  # and opening
+    assert c.next_ticks() == 1_000_000

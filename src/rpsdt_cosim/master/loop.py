@@ -218,8 +218,9 @@ class Master:
         self._wrench_is_zero = not (np.any(self._wrench_b.force_n) or np.any(self._wrench_b.torque_nm))
         if closed is not None:
             st.interface_energy_error_j, st.interface_energy_exchanged_j = closed.error_j, closed.exchanged_j
-            if self.h_c_control is not None:
-                self.h_c_control.observe(closed, touching=bool(np.any(daq.wrench_b_sim.as_array())))
+        if self.h_c_control is not None:
+            # touching by the simulated geometry: the emulated lab's wrench scatters even without contact
+            self.h_c_control.observe(closed, touching=st.phase == CONTACT, gap=(st.time_s, st.gap_m))
         st.n_pseudo_steps += 1
         st.lab_time_s += daq.lab_time_s
         st.peak_force_n = max(st.peak_force_n, daq.wrench_b_sim.force_magnitude_n)
