@@ -64,3 +64,12 @@ def test_converge_command_on_the_spring_drop(tmp_path: Path, droptest_fmu: Path)
     assert code == (0 if data["converged"] else 1)
     assert "Richardson limit of peak_contact_force_n" in (out / "converge.txt").read_text()
     assert (out / "converge.png").stat().st_size > 0
+
+
+def test_a_bad_ladder_is_one_message(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    scenario = str(ROOT / "scenarios" / "droptest_ideal_spring.toml")
+    assert main(["converge", scenario, "--h-c", "1e-4", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "converge --h-c" in err and "at least two steps" in err and "Traceback" not in err
+    assert main(["converge", scenario, "--h-c", "2e-4", "0", "--out", str(tmp_path)]) == 2
+    assert "each > 0" in capsys.readouterr().err

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from rpsdt_cosim.errors import RpsdtError
+from rpsdt_cosim.errors import RpsdtError, ScenarioError
 from rpsdt_cosim.master.history import RunHistory
 
 WINDOW_S = 0.25
@@ -231,7 +231,7 @@ def report_text(result: dict[str, Any]) -> str:
 
 def check_ladder(ladder: list[float], where: str) -> None:
     if len(ladder) < 2 or any(not (h > 0.0) for h in ladder):
-        raise RpsdtError(f"{where}: a ladder needs at least two steps, each > 0 (s), coarse first; got {ladder}.")
+        raise ScenarioError(f"{where}: a ladder needs at least two steps, each > 0 (s), coarse first; got {ladder}.")
 
 
 def converge_cli(args: argparse.Namespace) -> int:
