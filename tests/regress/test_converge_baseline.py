@@ -6,12 +6,11 @@ The ladder is the short spring drop (one contact, ideal transfer): three rungs o
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import pytest
 
-from rpsdt_cosim.cli import main
+from conftest import regress, results
 from rpsdt_cosim.regress import read_baseline, write_baseline
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -20,16 +19,6 @@ STIFFNESS = "transfer.specimen.params.stiffness_n_per_m"
 LADDER = "[converge]\nh_c = [4e-4, 2e-4, 1e-4]\ntransfer = \"ideal\"\ntolerance = 0.03\n"
 
 
-def regress(*args: object) -> int:
-    return main(["regress", *(str(a) for a in args)])
-
-
-def results(table: Path) -> dict[str, str]:
-    rows = {}
-    for line in table.read_text().splitlines()[2:]:
-        cells = re.split(r"\s{2,}", line.strip())
-        rows[cells[1]] = cells[-1]
-    return rows
 
 
 def _file(folder: Path, body: str, overrides: str = '["run.stop_time_s=0.3", "steps.h_s=1e-4"]') -> Path:

@@ -1,7 +1,8 @@
 """``rpsdt-cosim regress``: the shipped baselines pass, perturbations are caught, bad baselines are named.
 
-The shipped baselines are run exactly as CI runs them; every other case uses a short variant of the
-ideal-spring verification scenario (about a second per run) written to a temporary folder.
+The drop test's shipped baselines are run as CI runs them (CI runs every shipped baseline itself after
+the suite); every other case uses a short variant of the ideal-spring verification scenario (about a
+second per run) written to a temporary folder.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from rpsdt_cosim.cli import main
+from conftest import regress, results
 from rpsdt_cosim.regress import MetricSpec, read_baseline, write_baseline
 from rpsdt_cosim.regress.compare import MISSING, compare_metric
 
@@ -24,17 +25,6 @@ SHORT = ("run.stop_time_s=0.3", "steps.h_s=1e-4", "steps.h_c=1e-4")
 STIFFNESS = "transfer.specimen.params.stiffness_n_per_m"
 
 
-def regress(*args: object) -> int:
-    return main(["regress", *(str(a) for a in args)])
-
-
-def results(table: Path) -> dict[str, str]:
-    """metric name -> "pass" / "FAIL" from a written regress.txt."""
-    rows = {}
-    for line in table.read_text().splitlines()[2:]:
-        cells = re.split(r"\s{2,}", line.strip())
-        rows[cells[1]] = cells[-1]
-    return rows
 
 
 @pytest.fixture(scope="module")
