@@ -315,13 +315,17 @@ def test_the_spread_of_a_campaign_over_its_completed_cases(tmp_path: Path) -> No
 
     table = pd.DataFrame({"case": ["c1", "c2", "c3", "c4"], "status": ["completed"] * 3 + ["safe_stop"],
                           "peak_contact_force_n": [4000.0, 5000.0, 6500.0, 9e9],
-                          "coupled": [True, False, True, True], "latch_time_s": [0.75, None, 0.8, 0.7]})
-    metrics = ["peak_contact_force_n", "coupled", "latch_time_s", "not_reported"]
+                          "coupled": [True, False, True, True], "latch_time_s": [0.75, None, 0.8, 0.7],
+                          "contact_losses": [1, 0, 1, 1]})
+    metrics = ["peak_contact_force_n", "coupled", "latch_time_s", "contact_losses", "not_reported"]
     spread = spread_table(table, metrics).set_index("metric")
     peak = spread.loc["peak_contact_force_n"]  # the safe-stopped case is left out
     assert (peak["count"], peak["min"], peak["median"], peak["max"]) == (3, 4000.0, 5000.0, 6500.0)
     assert peak["mean"] == pytest.approx(5166.666667) and peak["std"] == pytest.approx(1258.305739)
     assert spread.loc["coupled", "share_true"] == pytest.approx(2 / 3)
     assert spread.loc["latch_time_s", "count"] == 2 and "not_reported" not in spread.index
+    # Counts of 0 and 1 are numbers, not a flag.
+    assert spread.loc["contact_losses", "mean"] == pytest.approx(2 / 3)
+    assert pd.isna(spread.loc["contact_losses", "share_true"])
     text = write_spread(spread.reset_index(), tmp_path)
     assert "peak_contact_force_n" in text and (tmp_path / "spread.csv").is_file()

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from rpsdt_cosim.errors import ScenarioError
@@ -87,7 +88,8 @@ def spread_table(table: pd.DataFrame, metrics: Sequence[str]) -> pd.DataFrame:
         if metric not in done.columns:
             continue
         values = done[metric].dropna()
-        if pd.api.types.is_bool_dtype(values) or (len(values) and set(values.unique()) <= {True, False}):
+        # A flag column with missing cases has the object dtype; 0/1 numbers are no flag (1.0 == True).
+        if pd.api.types.is_bool_dtype(values) or (len(values) and all(isinstance(v, (bool, np.bool_)) for v in values)):
             rows.append({"metric": metric, "count": len(values), "share_true": float(values.astype(bool).mean())
                          if len(values) else None})
         elif pd.api.types.is_numeric_dtype(values) and len(values):
