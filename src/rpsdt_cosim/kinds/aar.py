@@ -96,9 +96,7 @@ def aar_metrics(sc: Scenario, history: RunHistory, probe_in_drogue: np.ndarray |
         out.update(_swing(s.t, tip, t0))
         out.update(_oscillation(s.t, tip, out.get("first_swing_peak_time_s"), t0))
     if s.has("cg_x") and t0 is not None:
-        out.update(_cg_first_motion(s.t, s.role("cg_x"), t0))
-        if s.has("bj_x") and out.get("cg_first_motion_time_s") is not None:
-            out.update(_cg_motion_parts(s.t, s.role("cg_x"), s.role("bj_x"), t0, out["cg_first_motion_time_s"]))
+        out.update(_cg_first_motion(s.t, s.role("cg_x"), t0, s.role("bj_x") if s.has("bj_x") else None))
     if s.has("tension_drum"):
         out.update(_drum(s.t, s.role("tension_drum"), t0))
     if s.has("tension_end"):
@@ -173,25 +171,23 @@ def _oscillation(t: np.ndarray, tip_deg: np.ndarray, t_peak: float | None, t0: f
     return out
 
 
-def _cg_first_motion(t: np.ndarray, cg_x: np.ndarray, t0: float) -> dict[str, Any]:
-    base = float(cg_x[np.searchsorted(t, t0) - 1]) if np.searchsorted(t, t0) > 0 else float(cg_x[0])
+def _cg_first_motion(t: np.ndarray, cg_x: np.ndarray, t0: float, bj_x: np.ndarray | None) -> dict[str, Any]:
+    """The CG's first x motion after first contact and, with the ball joint's track, its two parts: the
+    joint's own motion and the CG's about the joint (the pivoting the paper credits with the -X)."""
+    i0 = max(int(np.searchsorted(t, t0)) - 1, 0)
+    base = float(cg_x[i0])
     moved = np.flatnonzero((t >= t0) & (np.abs(cg_x - base) > CG_MOTION_THRESHOLD_M))
     if not moved.size:
         return {"cg_first_motion_x": None, "cg_first_motion_x_m": 0.0, "cg_first_motion_time_s": None}
-    d = float(cg_x[moved[0]] - base)
-    return {"cg_first_motion_x": "-X" if d < 0.0 else "+X", "cg_first_motion_x_m": d,
-            "cg_first_motion_time_s": float(t[moved[0]]),
-            "cg_min_x_change_m": float(np.min(cg_x[t >= t0] - base))}
-
-
-def _cg_motion_parts(t: np.ndarray, cg_x: np.ndarray, bj_x: np.ndarray, t0: float, t1: float) -> dict[str, Any]:
-    """The CG's first x motion split into the ball joint's own motion and the CG's about the joint (the
-    pivoting the paper credits with the -X)."""
-    i0 = max(int(np.searchsorted(t, t0)) - 1, 0)
-    i1 = int(np.searchsorted(t, t1))
-    joint = float(bj_x[i1] - bj_x[i0])
-    return {"cg_first_motion_joint_x_m": joint,
-            "cg_first_motion_pivot_x_m": float((cg_x[i1] - bj_x[i1]) - (cg_x[i0] - bj_x[i0]))}
+    i1 = int(moved[0])
+    d = float(cg_x[i1] - base)
+    out: dict[str, Any] = {"cg_first_motion_x": "-X" if d < 0.0 else "+X", "cg_first_motion_x_m": d,
+                           "cg_first_motion_time_s": float(t[i1]),
+                           "cg_min_x_change_m": float(np.min(cg_x[t >= t0] - base))}
+    if bj_x is not None:
+        out["cg_first_motion_joint_x_m"] = float(bj_x[i1] - bj_x[i0])
+        out["cg_first_motion_pivot_x_m"] = float((cg_x[i1] - bj_x[i1]) - (cg_x[i0] - bj_x[i0]))
+    return out
 
 
 def _drum(t: np.ndarray, drum: np.ndarray, t0: float | None) -> dict[str, Any]:
