@@ -172,3 +172,45 @@ def test_tennis_ball_kernel_gives_the_reference_forces_and_memory(lab_dt_s: floa
     assert f_on == f_off and s_on == s_off
     assert max(f_on) > 100.0 and min(f_on) == 0.0  # contact and its loss both happened
     assert len({s["branch"] for s in s_on}) >= 2  # the pieces end on different curves of the law
+
+
+@pytest.mark.parametrize("dead_time_s, quantum, resolution", [(0.12, 1e-6, 1e-6), (0.0, 1e-6, 0.0), (0.12, 0.0, 0.0)],
+                         ids=["defaults", "no-dead-time", "unquantised"])
+def test_controller_kernel_runs_the_cycle_by_cycle_reference_bit_for_bit(dead_time_s: float, quantum: float,
+                                                                         resolution: float) -> None:
+    from rpsdt_cosim.transfer.controller import ControllerConfig, RsiControllerEmulator
+
+    config = ControllerConfig(dead_time_s=dead_time_s, command_quantum_rad_s=quantum,
+                              encoder_resolution_rad=resolution, velocity_gain_error=(0.01, -0.02, 0.0, 0.0, 0.03, 0.0))
+    q0 = np.radians([0.0, -25.9, 136.2, 0.0, -20.3, 0.0])
+    ref, fast = RsiControllerEmulator(config, q0), RsiControllerEmulator(config, q0)
+    for c in (ref, fast):  # commands left in the dead time's queue, the joints moving
+        c.step(np.full(6, 2e-3))
+        c.step(np.full(6, -1e-3))
+    state = ref.state()
+    pending = np.array(state["pending_commands_rad_s"], dtype=float).reshape(-1, 6)
+    rest = ref.q_rad + config.tracking_time_constant_s * ref.v_rad_s + config.cycle_s * pending.sum(axis=0)
+    n = 167  # a 2 s P2P at the 12 ms cycle
+    tau = np.arange(n + 1) / n
+    move = np.radians([0.4, -0.3, 0.5, -0.6, 0.3, 0.8])
+
+    class Plan:
+        cycle_s = config.cycle_s
+        times_s = np.arange(n + 1) * config.cycle_s
+        q_ref = rest + np.outer(3 * tau**2 - 2 * tau**3, move)
+        v_ff = np.diff(q_ref, axis=0) / config.cycle_s
+
+    a = ref.execute(Plan(), 1.0)
+    b = fast.execute_batch(Plan(), 1.0)  # the kernel (this module runs with the kernels on)
+    assert np.array_equal(a.q_history_rad, b.q_history_rad)
+    assert np.array_equal(a.v_cmd_history_rad_s, b.v_cmd_history_rad_s)
+    assert ref.state() == fast.state()
+    # The numpy batch path (the lag's closed form) is the same motion to rounding.
+    numpy_path = RsiControllerEmulator(config, q0)
+    numpy_path.restore(state)
+    previous = kernels.set_enabled(False)
+    try:
+        c = numpy_path.execute_batch(Plan(), 1.0)
+    finally:
+        kernels.set_enabled(previous)
+    np.testing.assert_allclose(c.q_history_rad, a.q_history_rad, rtol=0.0, atol=1e-13)

@@ -12,7 +12,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from rpsdt_cosim import kernels
 from rpsdt_cosim.errors import TransferError
+from rpsdt_cosim.kernels.controller import motion_cycles
 from rpsdt_cosim.transfer.controller.config import (
     ControllerConfig,
     JointPlanLike,
@@ -71,6 +73,8 @@ class _BatchExecution:
     _fifo: deque[Joints]
     _target: Joints
     _lag: _LagResponse
+    _a: float
+    _c: float
     _gain_rows: Vector
     _v_min_rows: Vector
     _v_max_rows: Vector
@@ -127,10 +131,20 @@ class _BatchExecution:
         """Joints and velocities (N + 1, n) and issued commands (N, n) of a motion and its settling, unstopped.
 
         Changes no state.  Mirrors ``_run`` with ``_advance``: the command issued at cycle ``k`` is
-        executed at ``k + d``; a settling command is ``quantise(K / tau_c (q_ref_end - q_k))``.
+        executed at ``k + d``; a settling command is ``quantise(K / tau_c (q_ref_end - q_k))``. With the
+        kernels on, that recursion compiled (:func:`.kernels.controller.motion_cycles`); else the lag's
+        closed form over blocks of cycles below (its numpy reference, equal to rounding).
         """
         cfg = self._config
         d, n = cfg.dead_time_cycles, cfg.n_joints
+        gain, step = cfg.settle_gain_k / cfg.compensation_time_constant_s, cfg.command_quantum_rad_s
+        res = cfg.encoder_resolution_rad
+        if kernels.enabled():  # the cycle-by-cycle recursion itself, compiled: ``execute``'s bits
+            out: tuple[Vector, Vector, Vector] = motion_cycles(
+                np.array(self._q), np.array(self._v), np.array(self._fifo, dtype=float).reshape(d, n),
+                np.ascontiguousarray(sent, dtype=float), target, n_settle, self._gain_rows, self._v_max_rows,
+                cfg.cycle_s, self._a, self._c, gain, step, res)
+            return out
         n_motion, total = sent.shape[0], sent.shape[0] + n_settle
         # Every command in the order it is executed: the pending ones, then those issued from now on.
         queue = np.empty((d + total, n))
@@ -140,8 +154,6 @@ class _BatchExecution:
         v = np.empty_like(q)
         q[0], v[0] = self._q, self._v
         self._lag_fill(q, v, 0, queue[:n_motion])
-        gain, step = cfg.settle_gain_k / cfg.compensation_time_constant_s, cfg.command_quantum_rad_s
-        res = cfg.encoder_resolution_rad
 
         def seen(rows: Vector) -> Vector:  # the joints as the encoders count them, as in ``execute``
             out: Vector = np.round(rows / res) * res if res else rows
