@@ -214,3 +214,28 @@ def test_controller_kernel_runs_the_cycle_by_cycle_reference_bit_for_bit(dead_ti
     finally:
         kernels.set_enabled(previous)
     np.testing.assert_allclose(c.q_history_rad, a.q_history_rad, rtol=0.0, atol=1e-13)
+
+
+@pytest.mark.parametrize(("shift_m", "turn_rad"), [(2e-4, 0.0), (2e-4, 1e-3), (5e-3, 0.02), (0.3, 0.0)],
+                         ids=["pseudostep", "pseudostep-turning", "5mm", "declined"])
+def test_ik_kernel_solves_the_motion_the_numpy_iterations_solve(shift_m: float, turn_rad: float) -> None:
+    from rpsdt_cosim.spatial import quat_multiply
+    from rpsdt_cosim.transfer.robot import CartesianP2P
+    from rpsdt_cosim.transfer.robot.command import _invert_batch, _timing
+
+    robot = RobotModel.load("kuka_kr5_sixx_r650", tool=Pose([0.0, 0.0, 0.06], [0.0, 1.0, 0.0, 0.0]))
+    q0 = np.radians([0.0, -25.8923, 136.1849, 0.0, -20.2926, 0.0])
+    start = robot.fk(q0)
+    turn = quat_multiply(quat_from_axis_angle([0.2, 1.0, 0.3], turn_rad), start.quat_wxyz)
+    path = CartesianP2P(start, Pose(start.position_m + shift_m * np.array([0.3, -0.5, -1.0]), turn), 2.0, "linear")
+    _, profile = _timing(167, 0.012, 2.0, "linear")
+    on, off = both(lambda: _invert_batch(robot, path, profile, q0))
+    if shift_m > 0.1:  # one Jacobian cannot carry 30 cm: both decline, and the planner goes cycle by cycle
+        assert on is None and off is None
+        return
+    assert on is not None and off is not None
+    # The same iterations; numpy's chord step goes through BLAS (its own order and fused multiply-adds).
+    np.testing.assert_allclose(on, off, rtol=0.0, atol=1e-14)
+    reached = robot.fk_batch(on)
+    positions, _ = path.sample_fractions(profile[:, 0], profile[:, 1])
+    assert float(np.max(np.abs(reached.position_m - positions))) < 1e-9

@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike
 from scipy.linalg import lapack
 
 from rpsdt_cosim import kernels
+from rpsdt_cosim.kernels.inverse import chord_iterations
 from rpsdt_cosim.kernels.kinematics import fk_columns
 from rpsdt_cosim.spatial import PoseBatch
 
@@ -208,6 +209,12 @@ def ik_batch_columns(
         predicted = _fitted_residual(robot, columns, positions, q, np.asarray(profile, dtype=float))
         if predicted is not None:
             q += J0_inv @ predicted
+    if kernels.enabled() and robot._chain_arrays is not None:  # the same iterations, compiled
+        q, verified = chord_iterations(q, J0_inv, np.ascontiguousarray(targets[0]), np.ascontiguousarray(positions, dtype=float),
+                                       robot._axis_signs,
+                                       *robot._chain_arrays, opts.tol_position_m, opts.tol_rotation_rad,
+                                       opts.max_step_rad, _BATCH_IK_ITERATIONS)
+        return _accepted(robot, q, seed, sigma0) if verified else None
     previous = math.inf
     for _ in range(_BATCH_IK_ITERATIONS):
         err = _column_residual(targets, *_fk_columns(robot, q))
@@ -227,6 +234,11 @@ def ik_batch_columns(
         previous = size
     else:
         return None
+    return _accepted(robot, q, seed, sigma0)
+
+
+def _accepted(robot: RobotModel, q: Vector, seed: Vector, sigma0: float) -> Vector | None:
+    """The verified joints ``q`` (n, m) as rows (m, n), if inside the limits and clear of singularities."""
     rows = np.ascontiguousarray(q.T)
     if (rows < robot.q_min).any() or (rows > robot.q_max).any():
         return None
