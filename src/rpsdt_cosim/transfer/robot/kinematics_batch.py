@@ -210,8 +210,8 @@ def ik_batch_columns(
         if predicted is not None:
             q += J0_inv @ predicted
     if kernels.enabled() and robot._chain_arrays is not None:  # the same iterations, compiled
-        q, verified = chord_iterations(q, J0_inv, np.ascontiguousarray(targets[0]), np.ascontiguousarray(positions, dtype=float),
-                                       robot._axis_signs,
+        q, verified = chord_iterations(q, J0_inv, np.ascontiguousarray(targets[0]),
+                                       np.ascontiguousarray(positions, dtype=float), robot._axis_signs,
                                        *robot._chain_arrays, opts.tol_position_m, opts.tol_rotation_rad,
                                        opts.max_step_rad, _BATCH_IK_ITERATIONS)
         return _accepted(robot, q, seed, sigma0) if verified else None
