@@ -20,7 +20,7 @@ from rpsdt_cosim.geometry.closed_forms import cylinder_apart, sphere_convex_at
 from rpsdt_cosim.geometry.coupling import COUPLING_DIAMETER_M
 from rpsdt_cosim.kernels.overlap import cylinder_convex_apart
 from rpsdt_cosim.kernels.overlap import sphere_convex_at as sphere_convex_kernel
-from rpsdt_cosim.spatial import Pose, quat_from_axis_angle
+from rpsdt_cosim.spatial import Pose, Wrench, quat_from_axis_angle
 from rpsdt_cosim.transfer.imperfections.joints import Backlash
 from rpsdt_cosim.transfer.robot import kinematics_batch
 from rpsdt_cosim.transfer.robot.kinematics import RobotModel
@@ -239,3 +239,22 @@ def test_ik_kernel_solves_the_motion_the_numpy_iterations_solve(shift_m: float, 
     reached = robot.fk_batch(on)
     positions, _ = path.sample_fractions(profile[:, 0], profile[:, 1])
     assert float(np.max(np.abs(reached.position_m - positions))) < 1e-9
+
+
+@pytest.mark.parametrize("scale", [1.0, 30.0], ids=["within-range", "saturating"])
+def test_sensor_kernel_gives_the_reference_stream_bit_for_bit(scale: float) -> None:
+    from rpsdt_cosim.transfer.sensor import FtSensor
+
+    true = np.random.default_rng(1).normal(size=(251, 6)) * np.array([40.0, 40.0, 40.0, 0.8, 0.8, 0.8]) * scale
+
+    def run() -> tuple[np.ndarray, int, bool, np.ndarray]:
+        sensor = FtSensor(seed=3)
+        sensor.tare()
+        first = sensor.sample_path(true, 12)
+        return np.vstack((first, sensor.sample_path(true[:7], 12))), sensor.saturated_samples, sensor.saturated, \
+            sensor.sample_block(Wrench.zero(), 3)
+
+    on, off = both(run)
+    assert np.array_equal(on[0], off[0]) and on[1:3] == off[1:3]
+    assert np.array_equal(on[3], off[3])  # the generator moved on alike
+    assert (on[1] > 0) == (scale > 1.0)  # 30 x 0.8 N m is beyond the 25 N m full scale

@@ -28,7 +28,9 @@ from typing import Any
 
 import numpy as np
 
+from rpsdt_cosim import kernels
 from rpsdt_cosim.errors import TransferError
+from rpsdt_cosim.kernels.sensor import digitised_stream
 from rpsdt_cosim.scenario.transfer_tables import FtSensorParams as FtSensorParams  # [transfer.sensor], re-exported
 from rpsdt_cosim.spatial import Pose, Vector, Wrench
 
@@ -126,6 +128,14 @@ class FtSensor:
         n = m * samples_per_row
         # Row-major draws: sample j of row i is draw i * per_row + j, as in successive sample_block calls.
         noise = self._rng.standard_normal((n, 6))
+        if kernels.enabled():  # the same operations per sample in one compiled pass
+            samples, n_saturated, last = digitised_stream(np.ascontiguousarray(true), samples_per_row, noise,
+                                                          self._bias, self._std, self._range, self._lsb, self._offset)
+            self._samples += n
+            self._saturated_samples += n_saturated
+            self._last_saturated = last
+            out: Vector = samples
+            return out
         noise *= self._per_channel("std", n)
         raw = np.repeat(true + self._bias, samples_per_row, axis=0)
         raw += noise
