@@ -234,7 +234,8 @@ def test_ik_kernel_solves_the_motion_the_numpy_iterations_solve(shift_m: float, 
         assert on is None and off is None
         return
     assert on is not None and off is not None
-    # The same iterations; numpy's chord step goes through BLAS (its own order and fused multiply-adds).
+    # The same solve: numpy forms the chord step through BLAS (its own order and fused multiply-adds) and
+    # measures the fitted rows with Pinocchio, the kernel with the chain in a loop: rounding apart.
     np.testing.assert_allclose(on, off, rtol=0.0, atol=1e-14)
     reached = robot.fk_batch(on)
     positions, _ = path.sample_fractions(profile[:, 0], profile[:, 1])

@@ -1,12 +1,15 @@
-"""The chord Newton iterations of ``kinematics_batch.ik_batch_columns`` over all cycles of a motion, compiled.
+"""The chord Newton solve of ``kinematics_batch.ik_batch_columns`` over all cycles of a motion, compiled.
 
-Per iteration and row: the chain's FK (:func:`.kinematics.fk_columns`), the residual
-``[p_target - p; log(R_target R^T)]`` as ``_column_residual`` forms it (the skew part and the trace of
-``R_target R^T`` from the paired columns, the series of ``angle / sin`` below 1e-4 rad, ``arctan2`` above),
-the chord step ``J0^-1 e``, and the same tests: accept once every row is within the tolerances, give up
-when the error does not halve or a step is too large. numpy forms ``J0^-1 e`` through BLAS, whose summation
-order and fused multiply-adds a loop cannot repeat, so the joints agree with the numpy path to rounding
-(~1e-16 rad), not to the bit; both are verified against the same tolerances.
+:func:`chord_solve`: the first residual (the targets' offset from the seed's pose), the first chord step,
+the fitted second residual (measured at a few rows, spread over all by the quadratic fit in the path
+parameters), then :func:`chord_iterations`. Per iteration and row: the chain's FK
+(:func:`.kinematics.fk_columns`), the residual ``[p_target - p; log(R_target R^T)]`` as
+``_column_residual`` forms it (the skew part and the trace of ``R_target R^T`` from the paired columns,
+the series of ``angle / sin`` below 1e-4 rad, ``arctan2`` above), the chord step ``J0^-1 e``, and the same
+tests: accept once every row is within the tolerances, give up when the error does not halve or a step
+is too large. numpy forms ``J0^-1 e`` through BLAS (whose summation order and fused multiply-adds a loop
+cannot repeat) and measures the fitted rows with Pinocchio, so the joints agree with the numpy path to
+rounding (~1e-15 rad), not to the bit; both are verified against the same tolerances.
 """
 
 from __future__ import annotations
@@ -67,6 +70,20 @@ def _residual(paired: np.ndarray, positions: np.ndarray, cols: np.ndarray, p: np
 
 
 @njit
+def _chord(J0_inv: np.ndarray, err: np.ndarray) -> np.ndarray:
+    """``J0^-1 e`` (n, m) for residuals ``err`` (6, m), summed in the order of the rows of ``e``."""
+    n, m = J0_inv.shape[0], err.shape[1]
+    out = np.empty((n, m))
+    for j in range(n):
+        for r in range(m):
+            acc = 0.0
+            for i in range(6):
+                acc += J0_inv[j, i] * err[i, r]
+            out[j, r] = acc
+    return out
+
+
+@njit
 def chord_iterations(q: np.ndarray, J0_inv: np.ndarray, paired: np.ndarray, positions: np.ndarray,
                      axis_signs: np.ndarray, axes: np.ndarray, trans: np.ndarray, rots: np.ndarray,
                      has_rot: np.ndarray, mode: np.ndarray, source: np.ndarray, tol_position_m: float,
@@ -76,7 +93,6 @@ def chord_iterations(q: np.ndarray, J0_inv: np.ndarray, paired: np.ndarray, posi
     n, m = q.shape
     q = q.copy()
     err = np.empty((6, m))
-    step = np.empty((n, m))
     previous = math.inf
     for _ in range(iterations):
         cos_q = np.cos(q)
@@ -92,14 +108,8 @@ def chord_iterations(q: np.ndarray, J0_inv: np.ndarray, paired: np.ndarray, posi
             worst_p = max(worst_p, (err[0, r] * err[0, r] + err[1, r] * err[1, r]) + err[2, r] * err[2, r])
             worst_r = max(worst_r, (err[3, r] * err[3, r] + err[4, r] * err[4, r]) + err[5, r] * err[5, r])
         err_p, err_r = math.sqrt(worst_p), math.sqrt(worst_r)
-        largest = 0.0
-        for j in range(n):
-            for r in range(m):
-                acc = 0.0
-                for i in range(6):
-                    acc += J0_inv[j, i] * err[i, r]
-                step[j, r] = acc
-                largest = max(largest, abs(acc))
+        step = _chord(J0_inv, err)
+        largest = np.abs(step).max()
         if err_p <= tol_position_m and err_r <= tol_rotation_rad:
             q += step  # verified; the chord step takes the residual a factor ~|q - seed| further down
             return q, True
@@ -109,3 +119,57 @@ def chord_iterations(q: np.ndarray, J0_inv: np.ndarray, paired: np.ndarray, posi
         q += step
         previous = size
     return q, False
+
+
+@njit
+def chord_solve(seed: np.ndarray, J0_inv: np.ndarray, paired: np.ndarray, positions: np.ndarray,
+                fit_rows: np.ndarray, fit_T: np.ndarray, axis_signs: np.ndarray, axes: np.ndarray,
+                trans: np.ndarray, rots: np.ndarray, has_rot: np.ndarray, mode: np.ndarray, source: np.ndarray,
+                tol_position_m: float, tol_rotation_rad: float, max_step_rad: float, iterations: int
+                ) -> tuple[np.ndarray, bool]:
+    """The joints (n, m) of the ``m`` targets from the ``seed`` (n,), and whether they were verified.
+
+    ``fit_rows`` (k,) and ``fit_T`` (k, m): the rows whose residual after the first step is measured and
+    the quadratic fit that spreads it over all rows (k = 0: no fit)."""
+    n, m = seed.shape[0], positions.shape[1]
+    cos_s = np.empty((n, 1))
+    sin_s = np.empty((n, 1))
+    for j in range(n):
+        cos_s[j, 0], sin_s[j, 0] = math.cos(seed[j]), math.sin(seed[j]) * axis_signs[j]
+    c1, p1 = fk_columns(cos_s, sin_s, axes, trans, rots, has_rot, mode, source)
+    cols = np.empty((3, 3, m))
+    p = np.empty((3, m))
+    for r in range(m):
+        cols[:, :, r] = c1[:, :, 0]
+        p[:, r] = p1[:, 0]
+    err = np.empty((6, m))
+    if not _residual(paired, positions, cols, p, err):
+        return np.empty((n, m)), False
+    q = _chord(J0_inv, err)
+    for j in range(n):
+        for r in range(m):
+            q[j, r] += seed[j]
+    k = fit_rows.shape[0]
+    if k:
+        qk = np.empty((n, k))
+        paired_k = np.empty((3, 3, 3, k))
+        positions_k = np.empty((3, k))
+        for i in range(k):
+            qk[:, i] = q[:, fit_rows[i]]
+            paired_k[:, :, :, i] = paired[:, :, :, fit_rows[i]]
+            positions_k[:, i] = positions[:, fit_rows[i]]
+        sin_k = np.sin(qk)
+        for j in range(n):
+            for i in range(k):
+                sin_k[j, i] *= axis_signs[j]
+        ck, pk = fk_columns(np.cos(qk), sin_k, axes, trans, rots, has_rot, mode, source)
+        measured = np.empty((6, k))
+        if _residual(paired_k, positions_k, ck, pk, measured):  # (past 120 deg: no prediction)
+            predicted = np.zeros((6, m))
+            for i in range(6):
+                for r in range(m):
+                    for f in range(k):
+                        predicted[i, r] += measured[i, f] * fit_T[f, r]
+            q += _chord(J0_inv, predicted)
+    return chord_iterations(q, J0_inv, paired, positions, axis_signs, axes, trans, rots, has_rot, mode, source,
+                            tol_position_m, tol_rotation_rad, max_step_rad, iterations)

@@ -14,11 +14,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import lapack
 
 from rpsdt_cosim import kernels
-from rpsdt_cosim.kernels.inverse import chord_iterations
+from rpsdt_cosim.kernels.inverse import chord_solve
 from rpsdt_cosim.kernels.kinematics import fk_columns
 from rpsdt_cosim.spatial import PoseBatch
 
@@ -33,6 +33,7 @@ _MIXED_COLUMNS = ((1, 2), (2, 0), (0, 1))
 _SIGMA_LIPSCHITZ = 50.0
 _BATCH_IK_ITERATIONS = 8
 _dgesv: Any = lapack.dgesv
+_NO_ROWS = np.zeros(0, dtype=np.int64)
 
 
 def _snapped(values: ArrayLike) -> Vector:
@@ -199,22 +200,22 @@ def ik_batch_columns(
         return None
     # The targets' columns in the orders the residual pairs with the reached ones (_PAIRED), formed once.
     targets = (columns[:, _TARGET_PAIRED], positions)
+    fit = _fit_rows(robot, np.asarray(profile, dtype=float)) if profile is not None else None
+    if kernels.enabled() and robot._chain_arrays is not None:  # the same solve, compiled
+        rows, fit_T = fit if fit is not None else (_NO_ROWS, np.zeros((0, positions.shape[1])))
+        q, verified = chord_solve(seed, J0_inv, np.ascontiguousarray(targets[0]),
+                                  np.ascontiguousarray(positions, dtype=float), rows, fit_T, robot._axis_signs,
+                                  *robot._chain_arrays, opts.tol_position_m, opts.tol_rotation_rad,
+                                  opts.max_step_rad, _BATCH_IK_ITERATIONS)
+        return _accepted(robot, q, seed, sigma0) if verified else None
     placement = robot._data.oMf[robot._tcp_id]
     err = _column_residual(targets, np.array(placement.rotation).T[:, :, None],
                            np.array(placement.translation)[:, None])
     if err is None:
         return None
     q = seed[:, None] + J0_inv @ err
-    if profile is not None:
-        predicted = _fitted_residual(robot, columns, positions, q, np.asarray(profile, dtype=float))
-        if predicted is not None:
-            q += J0_inv @ predicted
-    if kernels.enabled() and robot._chain_arrays is not None:  # the same iterations, compiled
-        q, verified = chord_iterations(q, J0_inv, np.ascontiguousarray(targets[0]),
-                                       np.ascontiguousarray(positions, dtype=float), robot._axis_signs,
-                                       *robot._chain_arrays, opts.tol_position_m, opts.tol_rotation_rad,
-                                       opts.max_step_rad, _BATCH_IK_ITERATIONS)
-        return _accepted(robot, q, seed, sigma0) if verified else None
+    if fit is not None:
+        q += J0_inv @ _fitted_residual(robot, columns, positions, q, *fit)
     previous = math.inf
     for _ in range(_BATCH_IK_ITERATIONS):
         err = _column_residual(targets, *_fk_columns(robot, q))
@@ -260,23 +261,25 @@ def _clear_of_singularities(robot: RobotModel, q: Vector, seed: Vector, sigma0: 
     return bool(np.all(np.max(sigma[None, :] - _SIGMA_LIPSCHITZ * reach, axis=1) >= threshold))
 
 
-def _fitted_residual(
-    robot: RobotModel, columns: Vector, positions: Vector, q: Vector, profile: Vector
-) -> Vector | None:
-    """The residual (6, m) at every column of ``q`` (n, m), fitted as a quadratic form of ``profile`` from a
-    few rows.
+def _fit_rows(robot: RobotModel, profile: Vector) -> tuple[NDArray[np.int64], Vector] | None:
+    """The rows whose residual :func:`_fitted_residual` measures, and its fit ``F^T`` (None: too few rows)."""
+    m = profile.shape[0]
+    rows = sorted({round(f * (m - 1)) for f in (0.25, 0.5, 0.75, 1.0)} | {m - 2} - {0})
+    fit_T = _quadratic_fit(robot, profile, rows)
+    return None if fit_T is None else (np.array(rows, dtype=np.int64), fit_T)
+
+
+def _fitted_residual(robot: RobotModel, columns: Vector, positions: Vector, q: Vector, rows: NDArray[np.int64],
+                     fit_T: Vector) -> Vector:
+    """The residual (6, m) at every column of ``q`` (n, m), fitted as a quadratic form of the path parameters
+    from the rows ``rows`` (``fit_T``: :func:`_quadratic_fit`).
 
     After one chord step from the seed the residual is ``-H(dq, dq) / 2`` to third order, with ``dq``
     linear in the profile parameters: a quadratic in them, so a handful of rows fixes its coefficients.
     """
-    m = profile.shape[0]
-    rows = sorted({round(f * (m - 1)) for f in (0.25, 0.5, 0.75, 1.0)} | {m - 2} - {0})
-    fit_T = _quadratic_fit(robot, profile, rows)
-    if fit_T is None:
-        return None
     measured = np.empty((6, len(rows)))
     model, data, frame = robot._model, robot._data, robot._tcp_id
-    for n, row in enumerate(rows):
+    for n, row in enumerate(rows.tolist()):
         pin.forwardKinematics(model, data, q[:, row])
         placement = pin.updateFramePlacement(model, data, frame)
         measured[:3, n] = positions[:, row] - placement.translation
