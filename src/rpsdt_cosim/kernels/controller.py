@@ -31,12 +31,17 @@ def motion_cycles(q0: np.ndarray, v0: np.ndarray, pending: np.ndarray, sent: np.
     n_motion = sent.shape[0]
     total = n_motion + n_settle
     queue = np.empty((d + total, n))  # every command in the order it is executed
-    queue[:d] = pending
-    queue[d : d + n_motion] = sent
     q = np.empty((total + 1, n))
     v = np.empty((total + 1, n))
-    q[0], v[0] = q0, v0
-    qk, vk = q0.copy(), v0.copy()
+    qk = np.empty(n)
+    vk = np.empty(n)
+    for j in range(n):  # scalar loops only: numba compiles slice assignments into far more code
+        for i in range(d):
+            queue[i, j] = pending[i, j]
+        for i in range(n_motion):
+            queue[d + i, j] = sent[i, j]
+        qk[j], vk[j] = q0[j], v0[j]
+        q[0, j], v[0, j] = q0[j], v0[j]
     for k in range(total):
         if k >= n_motion:  # a settling command from the joints measured now
             for j in range(n):
@@ -48,5 +53,9 @@ def motion_cycles(q0: np.ndarray, v0: np.ndarray, pending: np.ndarray, sent: np.
             dv = vk[j] - demand
             qk[j] += demand * h + dv * c
             vk[j] = demand + dv * a
-        q[k + 1], v[k + 1] = qk, vk
-    return q, v, queue[d:]
+            q[k + 1, j], v[k + 1, j] = qk[j], vk[j]
+    issued = np.empty((total, n))
+    for k in range(total):
+        for j in range(n):
+            issued[k, j] = queue[d + k, j]
+    return q, v, issued

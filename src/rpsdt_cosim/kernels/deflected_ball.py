@@ -99,6 +99,34 @@ def _fk_row(q: np.ndarray, axis_signs: np.ndarray, axes: np.ndarray, trans: np.n
 
 
 @njit
+def _rotation(a: np.ndarray, k: int) -> np.ndarray:
+    """``a[k, :3, :3]`` as a contiguous copy."""
+    out = np.empty((3, 3))
+    for i in range(3):
+        for c in range(3):
+            out[i, c] = a[k, i, c]
+    return out
+
+
+@njit
+def _column(a: np.ndarray, k: int, c: int) -> np.ndarray:
+    """``a[k, :3, c]`` as a contiguous copy."""
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = a[k, i, c]
+    return out
+
+
+@njit
+def _row(a: np.ndarray, k: int, i: int) -> np.ndarray:
+    """``a[k, i, :3]`` as a contiguous copy."""
+    out = np.empty(3)
+    for c in range(3):
+        out[c] = a[k, i, c]
+    return out
+
+
+@njit
 def ball_plate_rows(q_link: np.ndarray, w0: np.ndarray, jacobian: np.ndarray, R_tcp: np.ndarray,
                     stiffness: np.ndarray, axis_signs: np.ndarray, axes: np.ndarray, trans: np.ndarray,
                     rots: np.ndarray, has_rot: np.ndarray, frames: np.ndarray, ball: np.ndarray,
@@ -121,13 +149,14 @@ def ball_plate_rows(q_link: np.ndarray, w0: np.ndarray, jacobian: np.ndarray, R_
     pb_out = np.empty((m, 3))
     wrench = np.zeros((m, 6))
     pen = np.empty(m)
-    R_base, p_base = frames[0, :3, :3], frames[0, :3, 3]
-    R_tool, p_tool = frames[1, :3, :3], frames[1, :3, 3]
-    R_shape, p_shape = frames[2, :3, :3], frames[2, :3, 3]
-    offset = frames[3, 3, :3]
-    rot_a, pos_a, half_a, half_b = ball[0, :3, :3], ball[0, :3, 3], ball[1, 0, :3], ball[2, 0, :3]
+    # Contiguous copies by loops, not slices: numba compiles views and slice expressions into far more code.
+    R_base, p_base = _rotation(frames, 0), _column(frames, 0, 3)
+    R_tool, p_tool = _rotation(frames, 1), _column(frames, 1, 3)
+    R_shape, p_shape = _rotation(frames, 2), _column(frames, 2, 3)
+    offset = _row(frames, 3, 3)
+    rot_a, pos_a, half_a, half_b = _rotation(ball, 0), _column(ball, 0, 3), _row(ball, 1, 0), _row(ball, 2, 0)
     standoff, lever0 = ball[3, 0, 0], ball[3, 0, 1]
-    centre = ball[3, 1, :3]
+    centre = _row(ball, 3, 1)
     w = w0.copy()
     q = np.empty(n)
     R_tcp_row = np.empty((3, 3))
@@ -141,6 +170,7 @@ def ball_plate_rows(q_link: np.ndarray, w0: np.ndarray, jacobian: np.ndarray, R_
     pos_b = np.empty(3)
     f_b = np.empty(3)
     r_b = np.empty(3)
+    normal = np.empty(3)
     for k in range(m):
         # 1. joint deflection by the previous row's wrench, in the TCP's base axes
         for i in range(3):
@@ -170,11 +200,14 @@ def ball_plate_rows(q_link: np.ndarray, w0: np.ndarray, jacobian: np.ndarray, R_
                 rot_b[i, c] = Rb[i, 0] * R_shape[0, c] + Rb[i, 1] * R_shape[1, c] + Rb[i, 2] * R_shape[2, c]
         # (the witness points are not needed: the ball's force acts on its axis)
         if _over_faces(rot_a, pos_a, half_a, rot_b, pos_b, half_b, face):
-            distance, normal = face[0], face[1:4].copy()
+            sign = 1.0
         elif _over_faces(rot_b, pos_b, half_b, rot_a, pos_a, half_a, face):
-            distance, normal = face[0], -face[1:4]
+            sign = -1.0
         else:
             return Rb_out, pb_out, wrench, pen, k
+        distance = face[0]
+        for i in range(3):
+            normal[i] = sign * face[1 + i]
         gap = distance - standoff
         # 4. the ball's law and the wrench on the plate
         delta = -gap

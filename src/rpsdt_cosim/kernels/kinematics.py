@@ -4,6 +4,8 @@ The chain comes as arrays (:func:`chain_arrays`); the loop forms each row in the
 products of :func:`rpsdt_cosim.transfer.robot.kinematics_batch._fk_columns` (placements added only where
 non-zero, signed-permutation placements as copies, the first joint's rotation without products when it
 turns the base frame), so both give the same bits. cos and sin come from numpy, for the same reason.
+Scalar loops only: numba compiles slice assignments and tuple indexing into far more code (this kernel
+took 10 s to compile with them, 2 s without; the first run on a machine pays it).
 """
 
 from __future__ import annotations
@@ -48,17 +50,17 @@ def fk_columns(cos_q: np.ndarray, sin_q: np.ndarray, axes: np.ndarray, trans: np
     n_links = axes.shape[0]
     cols_out = np.empty((3, 3, m))
     p_out = np.empty((3, m))
-    mixed_j = (1, 2, 0)
-    mixed_k = (2, 0, 1)
-    first_base = axes[0] >= 0 and has_rot[0] == 0 and trans[0, 0] == 0.0 and trans[0, 1] == 0.0 \
-        and trans[0, 2] == 0.0
+    first_base = (axes[0] >= 0 and has_rot[0] == 0 and trans[0, 0] == 0.0 and trans[0, 1] == 0.0
+                  and trans[0, 2] == 0.0)
     cols = np.zeros((3, 3))
     new = np.zeros((3, 3))
     for r in range(m):
-        cols[:, :] = 0.0
+        for b in range(3):
+            for comp in range(3):
+                cols[b, comp] = 0.0
         if first_base:
             a0 = axes[0]
-            j, k = mixed_j[a0], mixed_k[a0]
+            j, k = (a0 + 1) % 3, (a0 + 2) % 3  # the two columns the turn mixes: (1, 2), (2, 0), (0, 1)
             cols[a0, a0] = 1.0
             cols[j, j] = cos_q[0, r]
             cols[k, k] = cos_q[0, r]
@@ -66,9 +68,13 @@ def fk_columns(cos_q: np.ndarray, sin_q: np.ndarray, axes: np.ndarray, trans: np
             cols[k, j] = -sin_q[0, r]
             start = 1
         else:
-            cols[0, 0] = cols[1, 1] = cols[2, 2] = 1.0
+            cols[0, 0] = 1.0
+            cols[1, 1] = 1.0
+            cols[2, 2] = 1.0
             start = 0
-        p0 = p1 = p2 = 0.0
+        p0 = 0.0
+        p1 = 0.0
+        p2 = 0.0
         for i in range(start, n_links):
             for a in range(3):
                 ta = trans[i, a]
@@ -91,16 +97,22 @@ def fk_columns(cos_q: np.ndarray, sin_q: np.ndarray, axes: np.ndarray, trans: np
                                 if rots[i, a, b] != 0.0:
                                     acc += cols[a, comp] * rots[i, a, b]
                             new[b, comp] = acc
-                cols[:, :] = new
+                for b in range(3):
+                    for comp in range(3):
+                        cols[b, comp] = new[b, comp]
             ax = axes[i]
             if ax < 0:
                 break
             c, s = cos_q[i, r], sin_q[i, r]
-            j, k = mixed_j[ax], mixed_k[ax]
+            j, k = (ax + 1) % 3, (ax + 2) % 3
             for comp in range(3):
                 cj, ck = cols[j, comp], cols[k, comp]
                 cols[j, comp] = c * cj + s * ck
                 cols[k, comp] = c * ck - s * cj
-        cols_out[:, :, r] = cols
-        p_out[0, r], p_out[1, r], p_out[2, r] = p0, p1, p2
+        for b in range(3):
+            for comp in range(3):
+                cols_out[b, comp, r] = cols[b, comp]
+        p_out[0, r] = p0
+        p_out[1, r] = p1
+        p_out[2, r] = p2
     return cols_out, p_out

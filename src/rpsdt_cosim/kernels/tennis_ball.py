@@ -91,7 +91,8 @@ def law_memory(memory: np.ndarray, phi: np.ndarray) -> np.ndarray:
     """:func:`law_step`'s memory array from ``force_path``'s ``memory`` (9,): caches empty, softening
     1 + sum(phi) summed in order from 0.0, as the reference's ``_creep_sum``."""
     mem = np.empty(MEMORY_SIZE)
-    mem[:9] = memory
+    for i in range(9):  # a loop, not a slice assignment: numba compiles those into far more code
+        mem[i] = memory[i]
     total = 0.0
     for x in phi:
         total += x
@@ -114,4 +115,7 @@ def force_path(deltas: np.ndarray, law: np.ndarray, creeping: bool, phi_inf: np.
     out = np.empty(deltas.shape[0])
     for n in range(deltas.shape[0]):
         out[n] = law_step(deltas[n], law, creeping, phi_inf, decay, decay_recovery, mem, phi)
-    return out, mem[:9].copy(), phi
+    after = np.empty(9)
+    for i in range(9):
+        after[i] = mem[i]
+    return out, after, phi
