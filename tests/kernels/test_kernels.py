@@ -259,3 +259,25 @@ def test_sensor_kernel_gives_the_reference_stream_bit_for_bit(scale: float) -> N
     assert np.array_equal(on[0], off[0]) and on[1:3] == off[1:3]
     assert np.array_equal(on[3], off[3])  # the generator moved on alike
     assert (on[1] > 0) == (scale > 1.0)  # 30 x 0.8 N m is beyond the 25 N m full scale
+
+
+def test_gap_bounds_kernel_culls_as_the_reference_so_the_distances_are_the_same() -> None:
+    from rpsdt_cosim.geometry.phase import full_scale_part
+    from rpsdt_cosim.kernels.overlap import gap_bounds
+
+    probe, drogue = full_scale_part("probe"), full_scale_part("drogue")
+    rng = np.random.default_rng(2)
+    for _ in range(40):  # apart and overlapping, at the drogue's mouth
+        position = np.array([rng.uniform(-0.3, 0.2), rng.normal(0.0, 0.05), rng.normal(0.0, 0.05)])
+        pose = Pose(position, quat_from_axis_angle(rng.normal(size=3), rng.normal(0.0, 0.05)))
+        on, off = both(lambda pose=pose: g.distance_in_b(probe, pose, drogue, with_witnesses=False))
+        assert (on.body_a, on.body_b, on.signed_distance_m) == (off.body_a, off.body_b, off.signed_distance_m)
+        assert np.array_equal(on.normal, off.normal)
+        # The bounds themselves: the reference's per body pair, to rounding.
+        all_bounds = gap_bounds(np.concatenate([c.sphere_c_in_b for c in probe._cache]), probe._sphere_r,
+                                *drogue._boxes)
+        for ia, a in enumerate(probe._cache):
+            for ib, b in enumerate(drogue._cache):
+                rows = slice(probe._offsets[ia], probe._offsets[ia + 1])
+                block = all_bounds[rows, drogue._offsets[ib]:drogue._offsets[ib + 1]]
+                np.testing.assert_allclose(block, g._gap_bounds(a, b), rtol=0.0, atol=1e-15)

@@ -51,6 +51,7 @@ import fcl
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rpsdt_cosim import kernels
 from rpsdt_cosim.errors import TransferError
 from rpsdt_cosim.geometry.coupling import (
     BORE_DIAMETER_M,
@@ -64,6 +65,7 @@ from rpsdt_cosim.geometry.coupling import (
     _radial,
     latch_roller_centres,
 )
+from rpsdt_cosim.kernels.overlap import gap_bounds
 from rpsdt_cosim.scenario.specimen_tables import AAR_LAB_SCALE as AAR_LAB_SCALE  # lab / full length (1/5)
 from rpsdt_cosim.spatial import Pose, Vector
 
@@ -201,11 +203,20 @@ class Part:
     name: str
     bodies: tuple[Body, ...]
     _cache: tuple[_BodyCache, ...] = field(init=False, repr=False)
+    _offsets: Vector = field(init=False, repr=False)  # (bodies + 1,) first element of each body in the tables
+    _boxes: tuple[Vector, Vector, Vector] = field(init=False, repr=False)  # all bounding boxes: centres, axes, halves
+    _sphere_r: Vector = field(init=False, repr=False)  # all bounding spheres' radii
 
     def __post_init__(self) -> None:
         if not self.bodies or any(not b.elements for b in self.bodies):
             raise TransferError(f"part '{self.name}' needs at least one body, each with an element")
-        object.__setattr__(self, "_cache", tuple(_body_cache(b) for b in self.bodies))
+        cache = tuple(_body_cache(b) for b in self.bodies)
+        object.__setattr__(self, "_cache", cache)
+        # Every body's elements in one table, for the bounds of all body pairs at once (``_all_gap_bounds``).
+        object.__setattr__(self, "_offsets", np.cumsum([0] + [len(c.sphere_r) for c in cache]))
+        object.__setattr__(self, "_boxes", tuple(np.ascontiguousarray(np.concatenate([getattr(c, name) for c in cache]))
+                                                 for name in ("box_c", "box_axes", "box_half")))
+        object.__setattr__(self, "_sphere_r", np.concatenate([c.sphere_r for c in cache]))
 
     def fcl_objects(self, pose_lab_part: Pose) -> list[Any]:
         """New ``fcl.CollisionObject`` s of every element, placed with the part at ``pose_lab_part``."""
@@ -302,16 +313,27 @@ def _gap_bounds(a: _BodyCache, b: _BodyCache) -> Vector:
     return np.asarray(np.sqrt(np.einsum("mnk,mnk->mn", excess, excess)) - a.sphere_r[:, None])
 
 
-def _body_pair(part_a: Part, ia: int, part_b: Part, ib: int, cutoff_m: float, with_witnesses: bool = True
-               ) -> ContactGeometry | None:
+def _all_gap_bounds(part_a: Part, part_b: Part) -> Vector | None:
+    """The element bounds of every body pair in one compiled call (a placed in b's frame), or None (numpy)."""
+    if not kernels.enabled():
+        return None
+    centres = np.ascontiguousarray(np.concatenate([c.sphere_c_in_b for c in part_a._cache]))
+    out: Vector = gap_bounds(centres, part_a._sphere_r, *part_b._boxes)
+    return out
+
+
+def _body_pair(part_a: Part, ia: int, part_b: Part, ib: int, cutoff_m: float, with_witnesses: bool = True,
+               gap: Vector | None = None) -> ContactGeometry | None:
     """Contact geometry of body ``ia`` of a (already placed in b's frame) and body ``ib`` of b.
 
     None if the bodies are further apart than ``cutoff_m``. Without ``with_witnesses`` an overlap's points are
     fcl's contact position either side (no extra distance query): for callers that want the depth only.
+    ``gap``: the pair's element bounds if already formed (:func:`_all_gap_bounds`).
     """
     a, b = part_a._cache[ia], part_b._cache[ib]
     names = (part_a.bodies[ia].name, part_b.bodies[ib].name)
-    gap = _gap_bounds(a, b)
+    if gap is None:
+        gap = _gap_bounds(a, b)
     if float(gap.min()) > cutoff_m:
         return None
     best: tuple[float, int, int, Vector, Vector] | None = None
@@ -381,11 +403,14 @@ def distance_in_b(part_a: Part, pose_b_a: Pose, part_b: Part, with_witnesses: bo
     if part_a is part_b:
         raise TransferError(f"the distance of part '{part_a.name}' to itself is not defined")
     _place_in_b(part_a, pose_b_a)
+    bounds = _all_gap_bounds(part_a, part_b)
+    oa, ob = part_a._offsets, part_b._offsets
     best: ContactGeometry | None = None
     for ia in range(len(part_a.bodies)):
         for ib in range(len(part_b.bodies)):
             cutoff = math.inf if best is None else best.signed_distance_m
-            c = _body_pair(part_a, ia, part_b, ib, cutoff, with_witnesses)
+            gap = None if bounds is None else bounds[oa[ia]:oa[ia + 1], ob[ib]:ob[ib + 1]]
+            c = _body_pair(part_a, ia, part_b, ib, cutoff, with_witnesses, gap)
             if c is not None and (best is None or c.signed_distance_m < best.signed_distance_m):
                 best = c
     assert best is not None  # an infinite cutoff always yields a pair

@@ -180,3 +180,25 @@ def sphere_convex_at(centre: np.ndarray, radius: np.ndarray, ci: np.ndarray, nor
         point_a[k, 0], point_a[k, 1], point_a[k, 2] = c0 + r * n0, c1 + r * n1, c2 + r * n2
         point_b[k, 0], point_b[k, 1], point_b[k, 2] = q0, q1, q2
     return signed, normal, point_a, point_b
+
+
+@njit
+def gap_bounds(centres: np.ndarray, radius: np.ndarray, box_c: np.ndarray, box_axes: np.ndarray,
+               box_half: np.ndarray) -> np.ndarray:
+    """(NA, NB) lower bounds of the element distances, every bounding sphere (centres (NA, 3), radii) to every
+    bounding box (centres, axes as columns (NB, 3, 3), half edges): ``geometry.parts._gap_bounds`` for all
+    body pairs at once. Its einsum sums in an order of its own, so the bounds may differ in the last bit;
+    they only cull (which element pairs fcl is asked about, in which order), never set a distance."""
+    na, nb = centres.shape[0], box_c.shape[0]
+    out = np.empty((na, nb))
+    for i in range(na):
+        x0, x1, x2 = centres[i, 0], centres[i, 1], centres[i, 2]
+        for j in range(nb):
+            d0, d1, d2 = x0 - box_c[j, 0], x1 - box_c[j, 1], x2 - box_c[j, 2]
+            total = 0.0
+            for col in range(3):
+                local = d0 * box_axes[j, 0, col] + d1 * box_axes[j, 1, col] + d2 * box_axes[j, 2, col]
+                e = max(abs(local) - box_half[j, col], 0.0)
+                total += e * e
+            out[i, j] = math.sqrt(total) - radius[i]
+    return out
