@@ -5,7 +5,6 @@ The laws' parameters are read from the scenario at load (:mod:`rpsdt_cosim.scena
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -31,10 +30,7 @@ class TennisBallNormalLaw:
         return self.law.peek(delta_m)
 
     def state(self) -> dict[str, Any]:
-        st = dataclasses.asdict(self.law.state())
-        st["branch"] = int(st["branch"])
-        st["creep_phi"] = list(st["creep_phi"])
-        return st
+        return self.law.state().to_dict()
 
     def restore(self, state: Mapping[str, Any]) -> None:
         values = dict(state)

@@ -38,7 +38,7 @@ fcl's own EPA answer on the panels (:meth:`ProbeDrogueContact.fcl_contacts`) dif
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -90,8 +90,11 @@ class ProbeDrogueState:
     latched: bool = False
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-able values, for checkpoints."""
-        return asdict(self)
+        """Plain JSON-able values, for checkpoints (``asdict``'s layout, built directly: it deep-copies, and
+        the emulator saves this memory before every motion)."""
+        return {"anchors": tuple({"body_pair": a.body_pair, "drogue_point_m": a.drogue_point_m,
+                                  "probe_point_m": a.probe_point_m} for a in self.anchors),
+                "contact_lab_time_s": self.contact_lab_time_s, "latched": self.latched}
 
     @staticmethod
     def from_dict(data: dict[str, Any]) -> ProbeDrogueState:

@@ -66,7 +66,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import Any
 
@@ -120,8 +120,12 @@ class TennisBallState:
     lab_time_s: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-able values, for checkpoints."""
-        return {**asdict(self), "branch": int(self.branch), "creep_phi": list(self.creep_phi)}
+        """Plain JSON-able values, for checkpoints (the fields read directly: ``asdict`` deep-copies, and
+        the emulator saves this memory before every motion)."""
+        return {"branch": int(self.branch), "delta_m": self.delta_m, "force_ri_n": self.force_ri_n,
+                "reversal_delta_m": self.reversal_delta_m, "reversal_force_n": self.reversal_force_n,
+                "anchor_delta_m": self.anchor_delta_m, "anchor_force_n": self.anchor_force_n,
+                "creep_phi": list(self.creep_phi), "lab_time_s": self.lab_time_s}
 
     @staticmethod
     def from_dict(data: dict[str, Any]) -> TennisBallState:
