@@ -6,8 +6,10 @@ the KUKA's and the IRB 120's forward kinematics at 251 configurations (the nomin
 calibrated "true" chain of the error budget, whose placements are all rotated), the backlash play
 operator on 251 x 6 motor angles, the tennis ball's law along 251 compressions, and the probe-drogue
 geometry of 251 poses with the tip on the canopy (the drop test's and the AAR's pseudostep inner loops);
-and a whole deflected drop-test motion 0.4 mm into the ball (``_BatchMonitor._load_deflected``): the fused
-row-by-row kernel (``kernels.deflected_ball``) against the numpy passes it replaces.
+a whole deflected drop-test motion 0.4 mm into the ball (``_BatchMonitor._load_deflected``): the fused
+row-by-row kernel (``kernels.deflected_ball``) against the numpy passes it replaces; the rest of a
+drop-test pseudostep (the batch IK plan of a 0.2 mm step, the controller's motion and settling, the
+F/T stream of 3012 samples) and one exact gap query of the AAR master.
 
     python3 benchmarks/kernels.py [--repeats N] [--out FILE]
 """
@@ -79,7 +81,37 @@ def _cases() -> dict[str, Callable[[], object]]:
     t = np.array([p.position_m for p in poses])
     cases["probe-drogue overlaps (canopy)"] = lambda: batch.overlaps_stacked(R, t)
     cases["deflected drop-test motion"] = _deflected_motion()
+    cases.update(_pseudostep_parts())
     return cases
+
+
+def _pseudostep_parts() -> dict[str, Callable[[], object]]:
+    """The rest of a drop-test pseudostep: planning (batch IK of a 0.2 mm Cartesian step), the controller's
+    cycles of the motion and 1 s of settling, the F/T stream of 3012 samples; and the AAR master's exact
+    gap of the full-scale probe and drogue (one query: the master asks every step)."""
+    from rpsdt_cosim.geometry.phase import full_scale_part
+    from rpsdt_cosim.transfer.controller import ControllerConfig, RsiControllerEmulator
+    from rpsdt_cosim.transfer.robot import CartesianP2P, plan_joint_motion
+    from rpsdt_cosim.transfer.sensor import FtSensor
+
+    robot = RobotModel.load("kuka_kr5_sixx_r650", tool=Pose([0.0, 0.0, 0.06], [0.0, 1.0, 0.0, 0.0]))
+    q0 = np.radians([0.0, -25.8923, 136.1849, 0.0, -20.2926, 0.0])
+    start = robot.fk(q0)
+    path = CartesianP2P(start, Pose(start.position_m + np.array([0.0, 0.0, -2e-4]), start.quat_wxyz), 2.0, "cubic")
+    plan = plan_joint_motion(robot, path, q0, 0.012)
+    controller = RsiControllerEmulator(ControllerConfig(), q0)
+    sent, target = controller._check_plan_arrays(plan)
+    n_settle = controller.config.cycles_for(1.0)
+
+    sensor = FtSensor(seed=3)
+    sensor.tare()
+    true = np.tile([5.0, -3.0, 400.0, 0.1, 0.2, 0.0], (CYCLES, 1))
+    probe, drogue = full_scale_part("probe"), full_scale_part("drogue")
+    seated = Pose(np.array([0.05, 0.0, 0.0]))
+    return {"plan: batch IK, 0.2 mm step": lambda: plan_joint_motion(robot, path, q0, 0.012),
+            "controller: motion + 1 s settling": lambda: controller._simulate(sent, np.array(target), n_settle),
+            "F/T stream, 3012 samples": lambda: sensor.sample_path(true, 12),
+            "AAR master gap, one query": lambda: g.distance_in_b(probe, seated, drogue, with_witnesses=False)}
 
 
 def _deflected_motion() -> Callable[[], object]:

@@ -5,7 +5,9 @@ of this script, so the ratios compare runs on the same machine under the same lo
 
 * ``kernels``: this tree as shipped (numba kernels, their cache warm after the first variant to use them);
 * ``numpy``: this tree with ``RPSDT_COSIM_KERNELS=0`` (the numpy reference paths the kernels are tested
-  against); its summary must be the kernels' to the bit (the table says whether it is);
+  against); its summary is the kernels' to rounding (the table gives the largest relative difference:
+  the controller kernel runs the cycle-by-cycle recursion where numpy uses its closed form, the IK kernel
+  forms the chord step without BLAS; ~1e-10 on the drop test, the passes' 1e-9 N tolerance amplified);
 * ``cold``: this tree with an empty numba cache (``NUMBA_CACHE_DIR`` a fresh folder): the first run after
   install, which compiles the kernels;
 * ``against``: another checkout (``--against PATH``, e.g. ``git worktree add /tmp/old 003d360``), running
