@@ -281,3 +281,29 @@ def test_gap_bounds_kernel_culls_as_the_reference_so_the_distances_are_the_same(
                 rows = slice(probe._offsets[ia], probe._offsets[ia + 1])
                 block = all_bounds[rows, drogue._offsets[ib]:drogue._offsets[ib + 1]]
                 np.testing.assert_allclose(block, g._gap_bounds(a, b), rtol=0.0, atol=1e-15)
+
+
+def test_distance_in_b_is_the_nearest_body_pair_asked_one_by_one() -> None:
+    """The query orders the body pairs (overlaps first) and skips those provably apart; its answer is the
+    smallest signed distance over every pair asked alone, the first pair in order on a tie. (Before the
+    ordering a deeper overlap behind a shallower one was skipped: pose 220 of this draw, 31 mm into the
+    canopy while 24.5 mm into the coupling.)"""
+    import math
+
+    from rpsdt_cosim.geometry.phase import full_scale_part
+
+    probe, drogue = full_scale_part("probe"), full_scale_part("drogue")
+    rng = np.random.default_rng(2)
+    for k in range(240):
+        position = np.array([rng.uniform(-0.3, 0.25), rng.normal(0.0, 0.04), rng.normal(0.0, 0.04)])
+        pose = Pose(position, quat_from_axis_angle(rng.normal(size=3), rng.normal(0.0, 0.05)))
+        if k % 8 and k != 220:
+            continue
+        found = g.distance_in_b(probe, pose, drogue, with_witnesses=False)
+        each = [g._body_pair(probe, ia, drogue, ib, math.inf, False) for ia in range(len(probe.bodies))
+                for ib in range(len(drogue.bodies))]
+        nearest = min((c for c in each if c is not None), key=lambda c: c.signed_distance_m)
+        assert (found.body_a, found.body_b, found.signed_distance_m) == (
+            nearest.body_a, nearest.body_b, nearest.signed_distance_m)
+        if k == 220:
+            assert (found.body_b, round(found.signed_distance_m, 5)) == ("canopy", -0.03116)

@@ -405,14 +405,26 @@ def distance_in_b(part_a: Part, pose_b_a: Pose, part_b: Part, with_witnesses: bo
     _place_in_b(part_a, pose_b_a)
     bounds = _all_gap_bounds(part_a, part_b)
     oa, ob = part_a._offsets, part_b._offsets
-    best: ContactGeometry | None = None
+    pairs = []  # (the pair's smallest element bound, its place in the a-outer, b-inner order, ia, ib, bounds)
     for ia in range(len(part_a.bodies)):
         for ib in range(len(part_b.bodies)):
-            cutoff = math.inf if best is None else best.signed_distance_m
-            gap = None if bounds is None else bounds[oa[ia]:oa[ia + 1], ob[ib]:ob[ib + 1]]
-            c = _body_pair(part_a, ia, part_b, ib, cutoff, with_witnesses, gap)
-            if c is not None and (best is None or c.signed_distance_m < best.signed_distance_m):
-                best = c
+            gap = (_gap_bounds(part_a._cache[ia], part_b._cache[ib]) if bounds is None
+                   else bounds[oa[ia]:oa[ia + 1], ob[ib]:ob[ib + 1]])
+            pairs.append((float(gap.min()), len(pairs), ia, ib, gap))
+    # The pairs that may overlap first, then the nearest: an overlap found early spares every pair that is
+    # provably apart its distance query. Every pair that may overlap is asked (its bound says nothing
+    # about the depth); the answer is the smallest signed distance, the first pair in a-outer, b-inner
+    # order on a tie, as a query in that order gives it.
+    pairs.sort(key=lambda pair: (pair[0], pair[1]))
+    best: ContactGeometry | None = None
+    best_at = -1
+    for lowest, at, ia, ib, gap in pairs:
+        cutoff = math.inf if best is None else best.signed_distance_m
+        if lowest > 0.0 and lowest > cutoff:
+            break  # apart, and so is every pair after it: none can come nearer than the best
+        c = _body_pair(part_a, ia, part_b, ib, cutoff if lowest > 0.0 else max(cutoff, 0.0), with_witnesses, gap)
+        if c is not None and (best is None or (c.signed_distance_m, at) < (best.signed_distance_m, best_at)):
+            best, best_at = c, at
     assert best is not None  # an infinite cutoff always yields a pair
     return best
 
