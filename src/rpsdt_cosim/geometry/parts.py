@@ -405,7 +405,8 @@ def distance_in_b(part_a: Part, pose_b_a: Pose, part_b: Part, with_witnesses: bo
     _place_in_b(part_a, pose_b_a)
     bounds = _all_gap_bounds(part_a, part_b)
     oa, ob = part_a._offsets, part_b._offsets
-    pairs = []  # (the pair's smallest element bound, its place in the a-outer, b-inner order, ia, ib, bounds)
+    # (the pair's smallest element bound, its place in the a-outer, b-inner order, ia, ib, its bounds)
+    pairs: list[tuple[float, int, int, int, Vector]] = []
     for ia in range(len(part_a.bodies)):
         for ib in range(len(part_b.bodies)):
             gap = (_gap_bounds(part_a._cache[ia], part_b._cache[ib]) if bounds is None
