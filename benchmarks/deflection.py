@@ -7,8 +7,9 @@ point over the whole motion (``transfer.emulated_monitors._BatchMonitor._load_de
 * ``jacobi``: plain passes until the wrenches agree to 1e-9 N (the reference);
 * ``secant``: the same test, with Newton steps on the causal one-row-back model between the passes
   (``transfer.imperfections.deflection``);
-* ``fused``: the drop test's motions row by row in one compiled call (``kernels.deflected_ball``), no
-  passes; other scenarios fall back to ``secant``.
+* ``fused`` (the shipped setting): the drop test's and the AAR's motions row by row in one compiled call
+  (``kernels.deflected_ball``, ``kernels.deflected_probe``), no passes; a motion the kernel cannot
+  finish (an AAR row whose geometry needs fcl: ``fallbacks``) and other scenarios get the ``jacobi`` passes.
 
 Each variant runs the CLI in its own process in the same call (``--no-figures --quiet``); the table gives
 the deflection solves, passes per pseudostep, the process's CPU time and the largest relative difference
@@ -39,7 +40,7 @@ DEFAULT_STOP_S = {"droptest": 0.3, "aar_12oclock_docking": 0.5, "aar_12oclock": 
 _DRIVER = """
 import json, resource, sys
 from rpsdt_cosim.transfer import emulated_monitors as em
-em._BatchMonitor.deflection_secant = sys.argv[1] != "jacobi"
+em._BatchMonitor.deflection_secant = sys.argv[1] == "secant"
 em._BatchMonitor.fused = sys.argv[1] == "fused"
 from rpsdt_cosim.cli import main
 try:
@@ -49,7 +50,8 @@ except SystemExit as exc:
 use = resource.getrusage(resource.RUSAGE_SELF)
 c = em.DeflectionCounter
 print("BENCH " + json.dumps({"exit": code, "cpu_s": use.ru_utime + use.ru_stime, "solves": c.solves,
-                             "passes": c.passes, "fused": c.fused}))
+                             "passes": c.passes, "fused": c.fused,
+                             "fallbacks": c.fused_fallbacks}))
 """
 
 VARIANTS = ("jacobi", "secant", "fused")
@@ -96,7 +98,7 @@ def main(argv: list[str] | None = None) -> int:
             rows.append({"scenario": scenario, "overrides": overrides, "runs": list(runs.values())})
     print("cpu = the process's user + system time; passes = Jacobi/secant passes over a motion (0 when fused)")
     print(f"{'scenario':<22} {'variant':<7} {'status':<10} {'pseudo':>6} {'solves':>6} {'fused':>6} "
-          f"{'passes':>7} {'per step':>8} {'cpu s':>8} {'cpu x':>6} {'summary vs jacobi':>18}")
+          f"{'fallbk':>6} {'passes':>7} {'per step':>8} {'cpu s':>8} {'cpu x':>6} {'summary vs jacobi':>18}")
     for row in rows:
         base = next((r["cpu_s"] for r in row["runs"] if r["variant"] == "jacobi" and r.get("cpu_s")), None)
         for r in row["runs"]:
@@ -105,7 +107,7 @@ def main(argv: list[str] | None = None) -> int:
             ratio = r["cpu_s"] / base if base and r.get("cpu_s") else nan
             diff = r["summary_rel_diff_jacobi"] if r["summary_rel_diff_jacobi"] is not None else nan
             print(f"{row['scenario']:<22} {r['variant']:<7} {r['status']:<10} {r['pseudosteps']:>6} "
-                  f"{r.get('solves', 0):>6} {r.get('fused', 0):>6} {r.get('passes', 0):>7} "
+                  f"{r.get('solves', 0):>6} {r.get('fused', 0):>6} {r.get('fallbacks', 0):>6} {r.get('passes', 0):>7} "
                   f"{per:>8.2f} {r.get('cpu_s') or nan:>8.2f} {ratio:>6.2f} {diff:>18.2e}")
             for line in r["stderr_tail"]:
                 print(f"    {line}")

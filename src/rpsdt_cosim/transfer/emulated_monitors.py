@@ -12,9 +12,10 @@ from typing import TYPE_CHECKING, Any, cast
 import numpy as np
 
 from rpsdt_cosim.spatial import Pose, PoseBatch, Wrench, cross_rows
-from rpsdt_cosim.transfer.imperfections import fused_ball
+from rpsdt_cosim.transfer.imperfections import fused_ball, fused_probe
 from rpsdt_cosim.transfer.imperfections.deflection import CausalSecant
 from rpsdt_cosim.transfer.specimen.lab_specimen import ContactPath, ContactSample, NormalContactSpecimen
+from rpsdt_cosim.transfer.specimen.laws import ProbeDrogueSpecimen
 
 if TYPE_CHECKING:
     from rpsdt_cosim.transfer.emulated import EmulatedTransfer
@@ -31,11 +32,12 @@ class DeflectionCounter:
     solves = 0
     passes = 0
     fused = 0  # solves done row by row in one compiled call (no passes)
+    fused_fallbacks = 0  # compiled solves that met a row needing fcl and left the motion to the passes
     row_by_row = 0  # solves whose passes toggled, finished one row at a time
 
     @classmethod
     def reset(cls) -> None:
-        cls.solves = cls.passes = cls.fused = cls.row_by_row = 0
+        cls.solves = cls.passes = cls.fused = cls.fused_fallbacks = cls.row_by_row = 0
 
 
 class _MotionMonitor:
@@ -107,7 +109,8 @@ class _BatchMonitor:
     #: passes by 11-19 % (AAR, drop test) to the same answers (4e-12 relative in the summaries) but not the
     #: CPU time (benchmarks/deflection.py); plain Jacobi passes are the reference.
     deflection_secant = False
-    #: The drop test's motions solved row by row in one compiled call where that applies (``fused_ball``).
+    #: The drop test's and the AAR's motions solved row by row in one compiled call where that applies
+    #: (``fused_ball``, ``fused_probe``).
     fused = True
 
     def __init__(self, owner: EmulatedTransfer, motion_cycles: int, advance: bool) -> None:
@@ -172,16 +175,12 @@ class _BatchMonitor:
         cuts the rest by the gain of wrench on deflecting wrench (~2e-3 on the drop test, ~2e-2 on the
         AAR); the optional secant steps (``imperfections.deflection``) cut it by that gain's error. Passes
         that toggle instead (a stick/slip switch) end in a row-by-row solve. The drop test's motions are
-        solved row by row in one compiled call (``imperfections.fused_ball``), the passes staying its
-        reference and fallback."""
+        solved row by row in one compiled call (``imperfections.fused_ball``), the AAR's likewise
+        (``imperfections.fused_probe``), the passes staying their reference and fallback."""
         o = self.o
-        if self.advance and self.fused and fused_ball.applies(o._imp, o.specimen, o._fixed):
-            solved = fused_ball.deflected_ball_path(o._imp, cast(NormalContactSpecimen, o.specimen), q_meas,
-                                                    o._last_wrench_b, o._fixed, o.cfg.cycle_s)
-            if solved is not None:
-                DeflectionCounter.solves += 1
-                DeflectionCounter.fused += 1
-                return solved
+        solved = self._load_fused(q_meas) if self.advance and self.fused else None
+        if solved is not None:
+            return solved
         spec_state, imp_state = o.specimen.state(), o._imp.state()
         w_prev = np.tile(o._last_wrench_b, (q_meas.shape[0], 1))
         mixer = CausalSecant(o._imp.deflection_gain if self.deflection_secant else np.zeros((6, 6)))
@@ -207,6 +206,25 @@ class _BatchMonitor:
         if self.deflection_secant:
             o._imp.deflection_gain = mixer.gain
         return pa, pb, contact
+
+    def _load_fused(self, q_meas: np.ndarray) -> tuple[PoseBatch, PoseBatch, ContactPath] | None:
+        """The motion solved row by row in one compiled call, where a kernel covers the lab; None for the passes."""
+        o = self.o
+        solved = None
+        if fused_ball.applies(o._imp, o.specimen, o._fixed):
+            solved = fused_ball.deflected_ball_path(o._imp, cast(NormalContactSpecimen, o.specimen), q_meas,
+                                                    o._last_wrench_b, o._fixed, o.cfg.cycle_s)
+        elif fused_probe.applies(o._imp, o.specimen):
+            solved = fused_probe.deflected_probe_path(o._imp, cast(ProbeDrogueSpecimen, o.specimen), q_meas,
+                                                      o._last_wrench_b, o._rel_target, o.cfg.cycle_s)
+        else:
+            return None
+        if solved is None:
+            DeflectionCounter.fused_fallbacks += 1
+            return None
+        DeflectionCounter.solves += 1
+        DeflectionCounter.fused += 1
+        return solved
 
     def _load_row_by_row(self, q_meas: np.ndarray, spec_state: dict[str, Any], imp_state: dict[str, Any],
                          w_trial: np.ndarray, start: int) -> tuple[PoseBatch, PoseBatch, ContactPath]:

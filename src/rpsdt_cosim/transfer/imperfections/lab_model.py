@@ -106,6 +106,8 @@ class LabImperfections:
         self.deflection_gain = np.zeros((6, 6))
         # What transfer.imperfections.fused_ball built for this lab once: (specimen, pose of A, arrays).
         self.fused_cache: tuple[object, Pose, tuple[Vector, ...]] | None = None
+        # What transfer.imperfections.fused_probe built for this lab once: (specimen's contact, arrays).
+        self.fused_probe_cache: tuple[object, tuple[Any, ...]] | None = None
         self._R_tare_true = np.eye(3)
         self._R_tare_nominal = np.eye(3)
         if carrier_b is not None:
