@@ -38,10 +38,18 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_STOP_S = {"droptest": 0.3, "aar_12oclock_docking": 0.5, "aar_12oclock": 0.5}
 
 _DRIVER = """
-import json, resource, sys
+import json, resource, sys, time
 from rpsdt_cosim.transfer import emulated_monitors as em
 em._BatchMonitor.deflection_secant = sys.argv[1] == "secant"
 em._BatchMonitor.fused = sys.argv[1] == "fused"
+solve, spent = em._BatchMonitor._load_deflected, [0.0]
+def timed(self, q):
+    t0 = time.process_time()
+    try:
+        return solve(self, q)
+    finally:
+        spent[0] += time.process_time() - t0
+em._BatchMonitor._load_deflected = timed
 from rpsdt_cosim.cli import main
 try:
     code = main(sys.argv[2:])
@@ -51,7 +59,7 @@ use = resource.getrusage(resource.RUSAGE_SELF)
 c = em.DeflectionCounter
 print("BENCH " + json.dumps({"exit": code, "cpu_s": use.ru_utime + use.ru_stime, "solves": c.solves,
                              "passes": c.passes, "fused": c.fused,
-                             "fallbacks": c.fused_fallbacks}))
+                             "fallbacks": c.fused_fallbacks, "deflection_cpu_s": spent[0]}))
 """
 
 VARIANTS = ("jacobi", "secant", "fused")
@@ -96,9 +104,11 @@ def main(argv: list[str] | None = None) -> int:
                                                 if "jacobi" in runs else None)
                 print(f"  {scenario} {v}: {r['status']}, {r.get('cpu_s')} s CPU", file=sys.stderr)
             rows.append({"scenario": scenario, "overrides": overrides, "runs": list(runs.values())})
-    print("cpu = the process's user + system time; passes = Jacobi/secant passes over a motion (0 when fused)")
+    print("cpu = the process's user + system time; passes = Jacobi/secant passes over a motion (0 when fused);")
+    print("fallbk = fused solves left to the passes; solve ms = CPU in the deflection solve per pseudostep")
     print(f"{'scenario':<22} {'variant':<7} {'status':<10} {'pseudo':>6} {'solves':>6} {'fused':>6} "
-          f"{'fallbk':>6} {'passes':>7} {'per step':>8} {'cpu s':>8} {'cpu x':>6} {'summary vs jacobi':>18}")
+          f"{'fallbk':>6} {'passes':>7} {'per step':>8} {'solve ms':>8} {'cpu s':>8} {'cpu x':>6} "
+          f"{'summary vs jacobi':>18}")
     for row in rows:
         base = next((r["cpu_s"] for r in row["runs"] if r["variant"] == "jacobi" and r.get("cpu_s")), None)
         for r in row["runs"]:
@@ -106,9 +116,11 @@ def main(argv: list[str] | None = None) -> int:
             per = r["passes_per_pseudostep"] if r["passes_per_pseudostep"] is not None else nan
             ratio = r["cpu_s"] / base if base and r.get("cpu_s") else nan
             diff = r["summary_rel_diff_jacobi"] if r["summary_rel_diff_jacobi"] is not None else nan
+            solve_ms = 1e3 * r.get("deflection_cpu_s", nan) / r["pseudosteps"] if r["pseudosteps"] else nan
             print(f"{row['scenario']:<22} {r['variant']:<7} {r['status']:<10} {r['pseudosteps']:>6} "
-                  f"{r.get('solves', 0):>6} {r.get('fused', 0):>6} {r.get('fallbacks', 0):>6} {r.get('passes', 0):>7} "
-                  f"{per:>8.2f} {r.get('cpu_s') or nan:>8.2f} {ratio:>6.2f} {diff:>18.2e}")
+                  f"{r.get('solves', 0):>6} {r.get('fused', 0):>6} {r.get('fallbacks', 0):>6} "
+                  f"{r.get('passes', 0):>7} {per:>8.2f} {solve_ms:>8.2f} {r.get('cpu_s') or nan:>8.2f} {ratio:>6.2f} "
+                  f"{diff:>18.2e}")
             for line in r["stderr_tail"]:
                 print(f"    {line}")
             r.pop("summary", None)

@@ -88,19 +88,19 @@ def _robot_row(q_link: np.ndarray, ext: np.ndarray, rob: Arrays, q: np.ndarray, 
 
 
 @njit
-def _culled(x: np.ndarray, ia: int, j: int, ga: Arrays, gb: Arrays) -> bool:
-    """Whether a's bounding sphere ``ia`` (centre ``x`` in b) cannot reach b's box ``j``: the two tests of
-    :func:`.overlap.sphere_box_candidates` (slab of the thinnest axis, then the sphere-box bound)."""
-    thin_axes, thin_c, slab_reach, box_c, box_axes, box_half = gb[3], gb[4], gb[5], gb[6], gb[7], gb[8]
+def _culled(x: np.ndarray, ia: int, j: int, thin_axes: np.ndarray, thin_c: np.ndarray, slab_reach: np.ndarray,
+            box_c: np.ndarray, box_axes: np.ndarray, box_half: np.ndarray, r2: float) -> bool:
+    """Whether a's bounding sphere ``ia`` (centre ``x`` in b, radius squared ``r2``) cannot reach b's box
+    ``j``: the two tests of :func:`.overlap.sphere_box_candidates` (slab of the thinnest axis, then the
+    sphere-box bound), in its arithmetic."""
     s = x[0] * thin_axes[0, j] + x[1] * thin_axes[1, j] + x[2] * thin_axes[2, j] - thin_c[j]
     if not abs(s) <= slab_reach[ia, j]:
         return True
-    r0, r1, r2 = x[0] - box_c[j, 0], x[1] - box_c[j, 1], x[2] - box_c[j, 2]
-    bx = box_axes[j]
-    e0 = max(abs(r0 * bx[0, 0] + r1 * bx[1, 0] + r2 * bx[2, 0]) - box_half[j, 0], 0.0)
-    e1 = max(abs(r0 * bx[0, 1] + r1 * bx[1, 1] + r2 * bx[2, 1]) - box_half[j, 1], 0.0)
-    e2 = max(abs(r0 * bx[0, 2] + r1 * bx[1, 2] + r2 * bx[2, 2]) - box_half[j, 2], 0.0)
-    return not dot3(e0, e1, e2, e0, e1, e2) <= ga[7][ia] ** 2
+    r0, r1, r2_ = x[0] - box_c[j, 0], x[1] - box_c[j, 1], x[2] - box_c[j, 2]
+    e0 = max(abs(r0 * box_axes[j, 0, 0] + r1 * box_axes[j, 1, 0] + r2_ * box_axes[j, 2, 0]) - box_half[j, 0], 0.0)
+    e1 = max(abs(r0 * box_axes[j, 0, 1] + r1 * box_axes[j, 1, 1] + r2_ * box_axes[j, 2, 1]) - box_half[j, 1], 0.0)
+    e2 = max(abs(r0 * box_axes[j, 0, 2] + r1 * box_axes[j, 1, 2] + r2_ * box_axes[j, 2, 2]) - box_half[j, 2], 0.0)
+    return not dot3(e0, e1, e2, e0, e1, e2) <= r2
 
 
 @njit
@@ -133,24 +133,50 @@ def _pair(ia: int, j: int, centre: np.ndarray, axis: np.ndarray, ga: Arrays, gb:
 
 
 @njit
+def _near_boxes(R: np.ndarray, t: np.ndarray, hull: np.ndarray, gb: Arrays, near: np.ndarray) -> int:
+    """b's boxes (ascending, into ``near``; their count returned) whose slab a sphere around all of a's
+    bounding spheres reaches: ``hull`` = (centre in a's frame (3), radius, margin). A box it misses no
+    element sphere reaches (``|x . n - c| <= |X . n - c| + |x - X|`` and ``|x - X| + r <= radius``; the
+    margin, 1e-9 m, dwarfs the rounding), so only these go through the reference's tests."""
+    thin_axes, thin_c, thin_half = gb[3], gb[4], gb[13]
+    x0 = R[0, 0] * hull[0] + R[0, 1] * hull[1] + R[0, 2] * hull[2] + t[0]
+    x1 = R[1, 0] * hull[0] + R[1, 1] * hull[1] + R[1, 2] * hull[2] + t[1]
+    x2 = R[2, 0] * hull[0] + R[2, 1] * hull[1] + R[2, 2] * hull[2] + t[2]
+    reach = hull[3] + hull[4]
+    n = 0
+    for j in range(thin_c.shape[0]):
+        if abs(x0 * thin_axes[0, j] + x1 * thin_axes[1, j] + x2 * thin_axes[2, j] - thin_c[j]) <= thin_half[j] + reach:
+            near[n] = j
+            n += 1
+    return n
+
+
+@njit
 def _row_overlaps(R: np.ndarray, t: np.ndarray, ga: Arrays, gb: Arrays, tab: Arrays, n_b_bodies: int,
                   best: np.ndarray, hit: np.ndarray, out: np.ndarray) -> bool:
     """``BatchOverlaps.overlaps_stacked`` for one row ``T_b_a`` = (R, t): per body pair ``best[p]`` = the
     deepest overlapping element pair's (signed distance, normal, point_a, point_b), ``hit[p]``; False if
-    the row needs fcl. Candidates go in the reference's order (a's elements, then b's; every box of b is
-    tried), and a later one replaces the pair's best only if strictly deeper: the first wins a tie."""
+    the row needs fcl. Candidates go in the reference's order (a's elements, then b's boxes that
+    :func:`_near_boxes` keeps), and a later one replaces the pair's best only if strictly deeper: the
+    first wins a tie."""
     kind_a, body_a, sphere_c, pos_a, axis_a = ga[0], ga[1], ga[2], ga[3], ga[4]
-    body_b = gb[1]
+    body_b, thin_axes, thin_c, slab_reach, box_c, box_axes, box_half = gb[1], gb[3], gb[4], gb[5], gb[6], gb[7], gb[8]
     hit[:] = False
+    near = np.empty(body_b.shape[0], dtype=np.int64)
+    n_near = _near_boxes(R, t, ga[8], gb, near)
+    if n_near == 0:
+        return True
     x, centre, axis = np.empty(3), np.empty(3), np.empty(3)
     s = np.empty(tab[0].shape[1])
     for ia in range(kind_a.shape[0]):
+        r2 = ga[7][ia] ** 2
         for i in range(3):  # a's bounding sphere, its element origin and axis, in b
             x[i] = R[i, 0] * sphere_c[ia, 0] + R[i, 1] * sphere_c[ia, 1] + R[i, 2] * sphere_c[ia, 2] + t[i]
             centre[i] = R[i, 0] * pos_a[ia, 0] + R[i, 1] * pos_a[ia, 1] + R[i, 2] * pos_a[ia, 2] + t[i]
             axis[i] = dot3(R[i, 0], R[i, 1], R[i, 2], axis_a[ia, 0], axis_a[ia, 1], axis_a[ia, 2])
-        for j in range(body_b.shape[0]):
-            if _culled(x, ia, j, ga, gb):
+        for jj in range(n_near):
+            j = near[jj]
+            if _culled(x, ia, j, thin_axes, thin_c, slab_reach, box_c, box_axes, box_half, r2):
                 continue
             found = _pair(ia, j, centre, axis, ga, gb, tab, s, out)
             if found < 0:
@@ -223,9 +249,10 @@ def probe_drogue_rows(q_a: np.ndarray, q_b: np.ndarray, w0: np.ndarray, rob_a: A
     ``q_a``, ``q_b`` (m, n) link positions of the robots carrying probe and drogue, behind their backlash;
     ``w0`` the wrench before the motion; ``rob_*`` as :func:`_robot_row` takes them; ``rel_R``, ``rel_t``
     the motion's target ``T_A_B``; ``ga``, ``gb``, ``tab`` the element arrays of ``BatchOverlaps`` (a: kind,
-    body, sphere centre, origin, axis, radius, half-length, sphere radius; b: kind, body, polytope index,
-    the culling's thin axes, slab centres, slab reaches, box centres, axes, half edges, origin, axis,
-    radius, half-length; the polytope tables: normals, offsets, faces, out-dirs, out-limits, edge starts,
+    body, sphere centre, origin, axis, radius, half-length, sphere radius, the sphere around them all as
+    :func:`_near_boxes` takes it; b: kind, body, polytope index, the culling's thin axes, slab centres,
+    slab reaches, box centres, axes, half edges, origin, axis, radius, half-length, slab half-widths;
+    the polytope tables: normals, offsets, faces, out-dirs, out-limits, edge starts,
     directions, squared lengths, vertices); ``law`` (P, 2) and ``k_t`` the contact law; ``anchors``,
     ``valid`` the friction memory before the motion (drogue point, probe point per body pair).
     """

@@ -62,15 +62,23 @@ def _robot(r: _Robot) -> Arrays:
     return (stiffness, r.true_model._axis_signs.astype(float), chain[0], chain[1], chain[2], chain[3], frames)
 
 
+def _hull(centres: Vector, radii: Vector) -> Vector:
+    """A sphere around all of a's bounding spheres (centre (3), radius, margin): the kernel's pre-cull."""
+    lo, hi = (centres - radii[:, None]).min(axis=0), (centres + radii[:, None]).max(axis=0)
+    mid = 0.5 * (lo + hi)
+    radius = float(np.max(np.linalg.norm(centres - mid, axis=1) + radii))
+    return np.array([*mid, radius, 1e-9])
+
+
 def _geometry(batch: BatchOverlaps) -> tuple[Arrays, Arrays, Arrays]:
     """The element arrays of ``batch`` in the kernel's order (see :func:`probe_drogue_rows`)."""
     a, b = batch._a, batch._b
     c = np.ascontiguousarray
     ga = (c(a.kind, dtype=np.int64), c(a.body, dtype=np.int64), c(a.sphere_c), c(a.pos), c(a.axis), c(a.radius),
-          c(a.half_length), c(a.sphere_r))
+          c(a.half_length), c(a.sphere_r), _hull(a.sphere_c, a.sphere_r))
     gb = (c(b.kind, dtype=np.int64), c(b.body, dtype=np.int64), c(b.convex_index, dtype=np.int64),
           c(batch._thin_axes), c(batch._thin_c), c(batch._slab_reach), c(b.box_c), c(b.box_axes), c(b.box_half),
-          c(b.pos), c(b.axis), c(b.radius), c(b.half_length))
+          c(b.pos), c(b.axis), c(b.radius), c(b.half_length), c(batch._thin_half))
     t = b.tables
     if t is None:  # no polytopes: empty tables of the right rank (no element points at them)
         z3, z2 = np.zeros((0, 1, 3)), np.zeros((0, 1))
