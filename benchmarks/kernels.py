@@ -6,8 +6,9 @@ the KUKA's and the IRB 120's forward kinematics at 251 configurations (the nomin
 calibrated "true" chain of the error budget, whose placements are all rotated), the backlash play
 operator on 251 x 6 motor angles, the tennis ball's law along 251 compressions, and the probe-drogue
 geometry of 251 poses with the tip on the canopy (the drop test's and the AAR's pseudostep inner loops);
-a whole deflected drop-test motion 0.4 mm into the ball (``_BatchMonitor._load_deflected``): the fused
-row-by-row kernel (``kernels.deflected_ball``) against the numpy passes it replaces; the rest of a
+a whole deflected drop-test motion 0.4 mm into the ball and a whole AAR motion with the probe's tip 0.5 mm
+(lab) into the 12 o'clock canopy panel (``_BatchMonitor._load_deflected``): the fused row-by-row kernels
+(``kernels.deflected_ball``, ``kernels.deflected_probe``) against the numpy passes they replace; the rest of a
 drop-test pseudostep (the batch IK plan of a 0.2 mm step, the controller's motion and settling, the
 F/T stream of 3012 samples) and one exact gap query of the AAR master.
 
@@ -80,7 +81,9 @@ def _cases() -> dict[str, Callable[[], object]]:
     R = np.array([p.rotation for p in poses])
     t = np.array([p.position_m for p in poses])
     cases["probe-drogue overlaps (canopy)"] = lambda: batch.overlaps_stacked(R, t)
-    cases["deflected drop-test motion"] = _deflected_motion()
+    cases["deflected drop-test motion"] = _deflected_motion(
+        "droptest", [Pose([0.0, 0.0, z]) for z in (0.0671, 0.0669, 0.0667, 0.0665)])
+    cases["deflected AAR motion (canopy)"] = _deflected_motion("aar_12oclock", _canopy_trials())
     cases.update(_pseudostep_parts())
     return cases
 
@@ -114,8 +117,18 @@ def _pseudostep_parts() -> dict[str, Callable[[], object]]:
             "AAR master gap, one query": lambda: g.distance_in_b(probe, seated, drogue, with_witnesses=False)}
 
 
-def _deflected_motion() -> Callable[[], object]:
-    """One motion of the drop test's lab 0.4 mm into the ball, solved again from the same state per call."""
+def _canopy_trials() -> list[Pose]:
+    """T_probe_drogue (full scale) onto the 12 o'clock canopy panel at 0.6 of its depth, 1.5-2.5 mm in."""
+    alpha = g.canopy_half_angle_rad()
+    normal = np.array([np.sin(alpha), 0.0, -np.cos(alpha)])
+    r_tip, r_c, r_rim = 0.5 * g.NOZZLE_TIP_DIAMETER_M, 0.5 * g.COUPLING_DIAMETER_M, 0.5 * g.CANOPY_RIM_DIAMETER_M
+    surface = np.array([-0.6 * g.CANOPY_DEPTH_M, 0.0, -(r_c + (r_rim - r_c) * 0.6)])
+    return [(Pose(surface - (r_tip - pen) * normal) @ Pose(np.array([r_tip, 0.0, 0.0]))).inverse()
+            for pen in (-2e-3, 1.5e-3, 2e-3, 2.5e-3)]
+
+
+def _deflected_motion(scenario_name: str, trials: list[Pose]) -> Callable[[], object]:
+    """The last motion of ``trials`` in the scenario's lab, solved again from the same state per call."""
     from rpsdt_cosim.scenario import load_scenario
     from rpsdt_cosim.transfer import emulated_monitors as em
     from rpsdt_cosim.transfer.factory import build_transfer
@@ -131,11 +144,11 @@ def _deflected_motion() -> Callable[[], object]:
 
     em._BatchMonitor._load_deflected = capture  # type: ignore[method-assign]
     try:
-        scenario = load_scenario(ROOT / "scenarios" / "droptest.toml", ["steps.t_exc_s=2.0", "steps.t_s_s=1.0"])
+        scenario = load_scenario(ROOT / "scenarios" / f"{scenario_name}.toml", ["steps.t_exc_s=2.0", "steps.t_s_s=1.0"])
         lab = build_transfer(scenario)
         lab.setup()
-        for i, z in enumerate((0.0671, 0.0669, 0.0667, 0.0665), start=0):
-            lab.set_trial(TrialDemand(i, 0.0, Pose([0.0, 0.0, z])))
+        for i, pose in enumerate(trials):
+            lab.set_trial(TrialDemand(i, 0.0, pose))
     finally:
         em._BatchMonitor._load_deflected = solve  # type: ignore[method-assign]
     monitor, q, spec_state, imp_state, w0 = captured[-1]

@@ -104,30 +104,31 @@ def _culled(x: np.ndarray, ia: int, j: int, thin_axes: np.ndarray, thin_c: np.nd
 
 
 @njit
-def _pair(ia: int, j: int, centre: np.ndarray, axis: np.ndarray, ga: Arrays, gb: Arrays, tab: Arrays,
-          s: np.ndarray, out: np.ndarray) -> int:
-    """The closed form of element pair (a's ``ia``, b's ``j``) into ``out``: 1 if it gave one, 0 if the pair
-    is proven apart, -1 if it needs fcl (the caller stops)."""
-    ka, kb, radius_a, half_a = ga[0][ia], gb[0][j], ga[5][ia], ga[6][ia]
-    ci, pos_b, axis_b, radius_b, half_b = gb[2], gb[9], gb[10], gb[11], gb[12]
+def _pair(ka: int, kb: int, ra: float, ha: float, j: int, centre: np.ndarray, axis: np.ndarray, ci: np.ndarray,
+          pos_b: np.ndarray, axis_b: np.ndarray, radius_b: np.ndarray, half_b: np.ndarray, normals: np.ndarray,
+          offsets: np.ndarray, faces: np.ndarray, out_dir: np.ndarray, out_lim: np.ndarray, p0: np.ndarray,
+          d: np.ndarray, dd: np.ndarray, vertices: np.ndarray, s: np.ndarray, out: np.ndarray) -> int:
+    """The closed form of a's element (kind ``ka``, radius ``ra``, half-length ``ha``; placed at ``centre`` along
+    ``axis``) and b's element ``j`` into ``out``: 1 if it gave one, 0 if the pair is proven apart, -1 if it
+    needs fcl (the caller stops)."""
     if ka == SPHERE:
         if kb == CONVEX:
-            sphere_convex_one(centre[0], centre[1], centre[2], radius_a, ci[j], tab[0], tab[1], tab[2], tab[3],
-                              tab[4], tab[5], tab[6], tab[7], True, s, out)
+            sphere_convex_one(centre[0], centre[1], centre[2], ra, ci[j], normals, offsets, faces, out_dir, out_lim,
+                              p0, d, dd, True, s, out)
             return 1
         if kb == CYLINDER:
-            sphere_cylinder_one(centre, radius_a, pos_b[j], axis_b[j], radius_b[j], half_b[j], out)
+            sphere_cylinder_one(centre, ra, pos_b[j], axis_b[j], radius_b[j], half_b[j], out)
             return 1
         if kb == SPHERE:
-            sphere_sphere_one(centre, radius_a, pos_b[j], radius_b[j], out)
+            sphere_sphere_one(centre, ra, pos_b[j], radius_b[j], out)
             return 1
     elif ka == CYLINDER:
         if kb == CONVEX:
-            apart = cylinder_apart_one(centre[0], centre[1], centre[2], axis[0], axis[1], axis[2], radius_a, half_a,
-                                       ci[j], tab[0], tab[1], tab[8])
+            apart = cylinder_apart_one(centre[0], centre[1], centre[2], axis[0], axis[1], axis[2], ra, ha, ci[j],
+                                       normals, offsets, vertices)
             return 0 if apart else -1
         if kb == SPHERE:  # a shaft past a latch roller
-            cylinder_sphere_one(centre, axis, radius_a, half_a, pos_b[j], radius_b[j], out)
+            cylinder_sphere_one(centre, axis, ra, ha, pos_b[j], radius_b[j], out)
             return 1
     return -1
 
@@ -160,16 +161,19 @@ def _row_overlaps(R: np.ndarray, t: np.ndarray, ga: Arrays, gb: Arrays, tab: Arr
     :func:`_near_boxes` keeps), and a later one replaces the pair's best only if strictly deeper: the
     first wins a tie."""
     kind_a, body_a, sphere_c, pos_a, axis_a = ga[0], ga[1], ga[2], ga[3], ga[4]
-    body_b, thin_axes, thin_c, slab_reach, box_c, box_axes, box_half = gb[1], gb[3], gb[4], gb[5], gb[6], gb[7], gb[8]
+    kind_b, body_b, ci, thin_axes, thin_c, slab_reach = gb[0], gb[1], gb[2], gb[3], gb[4], gb[5]
+    box_c, box_axes, box_half, pos_b, axis_b, radius_b, half_b = gb[6], gb[7], gb[8], gb[9], gb[10], gb[11], gb[12]
+    normals, offsets, faces, out_dir, out_lim, p0, d, dd, vertices = (tab[0], tab[1], tab[2], tab[3], tab[4], tab[5],
+                                                                      tab[6], tab[7], tab[8])
     hit[:] = False
     near = np.empty(body_b.shape[0], dtype=np.int64)
     n_near = _near_boxes(R, t, ga[8], gb, near)
     if n_near == 0:
         return True
     x, centre, axis = np.empty(3), np.empty(3), np.empty(3)
-    s = np.empty(tab[0].shape[1])
+    s = np.empty(normals.shape[1])
     for ia in range(kind_a.shape[0]):
-        r2 = ga[7][ia] ** 2
+        ka, ra, ha, r2 = kind_a[ia], ga[5][ia], ga[6][ia], ga[7][ia] ** 2
         for i in range(3):  # a's bounding sphere, its element origin and axis, in b
             x[i] = R[i, 0] * sphere_c[ia, 0] + R[i, 1] * sphere_c[ia, 1] + R[i, 2] * sphere_c[ia, 2] + t[i]
             centre[i] = R[i, 0] * pos_a[ia, 0] + R[i, 1] * pos_a[ia, 1] + R[i, 2] * pos_a[ia, 2] + t[i]
@@ -178,7 +182,8 @@ def _row_overlaps(R: np.ndarray, t: np.ndarray, ga: Arrays, gb: Arrays, tab: Arr
             j = near[jj]
             if _culled(x, ia, j, thin_axes, thin_c, slab_reach, box_c, box_axes, box_half, r2):
                 continue
-            found = _pair(ia, j, centre, axis, ga, gb, tab, s, out)
+            found = _pair(ka, kind_b[j], ra, ha, j, centre, axis, ci, pos_b, axis_b, radius_b, half_b, normals,
+                          offsets, faces, out_dir, out_lim, p0, d, dd, vertices, s, out)
             if found < 0:
                 return False
             p = body_a[ia] * n_b_bodies + body_b[j]
