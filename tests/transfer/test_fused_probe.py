@@ -168,6 +168,33 @@ def test_a_row_that_needs_fcl_leaves_the_motion_and_every_memory_to_the_passes(
     assert state == ref_state
 
 
+def test_a_real_motion_whose_shaft_needs_fcl_falls_back_with_every_memory_kept() -> None:
+    """The ball pushed into the bore wall off the axis: the shaft's segments near the coupling's staves are
+    not proven apart, so fcl must answer and the passes solve the motion; the glue hands them the
+    friction memory and both backlash states exactly as they were."""
+    glue, seen = fused_probe.deflected_probe_path, []
+
+    def watched(imp: Any, specimen: ProbeDrogueSpecimen, *args: Any) -> Any:
+        before = ([r.backlash.state() for r in imp.robots], specimen.contact.state())
+        solved = glue(imp, specimen, *args)
+        if solved is None:
+            assert [r.backlash.state() for r in imp.robots] == before[0]
+            assert specimen.contact.state() is before[1]
+        seen.append(solved is None)
+        return solved
+
+    trials = [*DOCKING[:3], _docked(0.15, 0.02)]
+    ref, ref_state, _ = _run(trials, False)
+    fused_probe.deflected_probe_path = watched  # type: ignore[assignment]
+    try:
+        out, state, counts = _run(trials, True)
+    finally:
+        fused_probe.deflected_probe_path = glue  # type: ignore[assignment]
+    assert counts[3] >= 1 and counts[2] == counts[0] - counts[3] and seen[-1]  # the last motion fell back
+    _assert_same_motions(ref, out)
+    _assert_same_state(ref_state, state)
+
+
 def _row_poses(rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
     """T_drogue_probe (lab) around the canopy, funnel and bore, and home past the latch rollers with the
     shaft off the axis (rollers on the shaft, the seat, shafts across panels): touching and apart."""
