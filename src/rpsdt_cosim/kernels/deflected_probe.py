@@ -163,6 +163,7 @@ def _row_overlaps(R: np.ndarray, t: np.ndarray, ga: Arrays, gb: Arrays, tab: Arr
     kind_a, body_a, sphere_c, pos_a, axis_a = ga[0], ga[1], ga[2], ga[3], ga[4]
     kind_b, body_b, ci, thin_axes, thin_c, slab_reach = gb[0], gb[1], gb[2], gb[3], gb[4], gb[5]
     box_c, box_axes, box_half, pos_b, axis_b, radius_b, half_b = gb[6], gb[7], gb[8], gb[9], gb[10], gb[11], gb[12]
+    far2 = gb[14]
     normals, offsets, faces, out_dir, out_lim, p0, d, dd, vertices = (tab[0], tab[1], tab[2], tab[3], tab[4], tab[5],
                                                                       tab[6], tab[7], tab[8])
     hit[:] = False
@@ -180,12 +181,27 @@ def _row_overlaps(R: np.ndarray, t: np.ndarray, ga: Arrays, gb: Arrays, tab: Arr
             axis[i] = dot3(R[i, 0], R[i, 1], R[i, 2], axis_a[ia, 0], axis_a[ia, 1], axis_a[ia, 2])
         for jj in range(n_near):
             j = near[jj]
-            if _culled(x, ia, j, thin_axes, thin_c, slab_reach, box_c, box_axes, box_half, r2):
+            r0, r1, r2_ = x[0] - box_c[j, 0], x[1] - box_c[j, 1], x[2] - box_c[j, 2]
+            # first a cheaper bound that only drops pairs the reference's box test would: a centre farther
+            # from the box's centre than sqrt(far2) = sphere radius + half diagonal + 1e-9 m
+            if r0 * r0 + r1 * r1 + r2_ * r2_ > far2[ia, j] or _culled(x, ia, j, thin_axes, thin_c, slab_reach, box_c,
+                                                                       box_axes, box_half, r2):
                 continue
-            found = _pair(ka, kind_b[j], ra, ha, j, centre, axis, ci, pos_b, axis_b, radius_b, half_b, normals,
-                          offsets, faces, out_dir, out_lim, p0, d, dd, vertices, s, out)
-            if found < 0:
+            kb = kind_b[j]
+            if ka == SPHERE and kb == CONVEX:  # the common pairs written here: a call per pair costs more
+                sphere_convex_one(centre[0], centre[1], centre[2], ra, ci[j], normals, offsets, faces, out_dir,
+                                  out_lim, p0, d, dd, True, s, out)
+                found = 1
+            elif ka == CYLINDER and kb == CONVEX:
+                if cylinder_apart_one(centre[0], centre[1], centre[2], axis[0], axis[1], axis[2], ra, ha, ci[j],
+                                      normals, offsets, vertices):
+                    continue
                 return False
+            else:
+                found = _pair(ka, kb, ra, ha, j, centre, axis, ci, pos_b, axis_b, radius_b, half_b, normals,
+                              offsets, faces, out_dir, out_lim, p0, d, dd, vertices, s, out)
+                if found < 0:
+                    return False
             p = body_a[ia] * n_b_bodies + body_b[j]
             if found == 1 and out[0] < 0.0 and (not hit[p] or out[0] < best[p, 0]):
                 hit[p] = True
@@ -256,7 +272,8 @@ def probe_drogue_rows(q_a: np.ndarray, q_b: np.ndarray, w0: np.ndarray, rob_a: A
     the motion's target ``T_A_B``; ``ga``, ``gb``, ``tab`` the element arrays of ``BatchOverlaps`` (a: kind,
     body, sphere centre, origin, axis, radius, half-length, sphere radius, the sphere around them all as
     :func:`_near_boxes` takes it; b: kind, body, polytope index, the culling's thin axes, slab centres,
-    slab reaches, box centres, axes, half edges, origin, axis, radius, half-length, slab half-widths;
+    slab reaches, box centres, axes, half edges, origin, axis, radius, half-length, slab half-widths,
+    :func:`_culled`'s squared reach per (a element, b box);
     the polytope tables: normals, offsets, faces, out-dirs, out-limits, edge starts,
     directions, squared lengths, vertices); ``law`` (P, 2) and ``k_t`` the contact law; ``anchors``,
     ``valid`` the friction memory before the motion (drogue point, probe point per body pair).

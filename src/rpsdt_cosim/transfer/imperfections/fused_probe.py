@@ -78,7 +78,8 @@ def _geometry(batch: BatchOverlaps) -> tuple[Arrays, Arrays, Arrays]:
           c(a.half_length), c(a.sphere_r), _hull(a.sphere_c, a.sphere_r))
     gb = (c(b.kind, dtype=np.int64), c(b.body, dtype=np.int64), c(b.convex_index, dtype=np.int64),
           c(batch._thin_axes), c(batch._thin_c), c(batch._slab_reach), c(b.box_c), c(b.box_axes), c(b.box_half),
-          c(b.pos), c(b.axis), c(b.radius), c(b.half_length), c(batch._thin_half))
+          c(b.pos), c(b.axis), c(b.radius), c(b.half_length), c(batch._thin_half),
+          (a.sphere_r[:, None] + np.linalg.norm(b.box_half, axis=1)[None, :] + 1e-9) ** 2)
     t = b.tables
     if t is None:  # no polytopes: empty tables of the right rank (no element points at them)
         z3, z2 = np.zeros((0, 1, 3)), np.zeros((0, 1))
