@@ -76,15 +76,15 @@ def _robot_row(q_link: np.ndarray, ext: np.ndarray, rob: Arrays, q: np.ndarray, 
             tau += ext[i] * jac[i, j]
         q[j] = q_link[j] + tau / stiffness[j]
     _fk_row(q, signs, axes, trans, rots, has_rot, R_tcp, p_tcp, tmp)
-    R_base, p_base, R_tool, p_tool = frames[0, :3, :3], frames[0, :3, 3], frames[1, :3, :3], frames[1, :3, 3]
+    f = frames  # base (f[0]) and tool error (f[1]) as homogeneous matrices, indexed: no views to compile
     for i in range(3):  # R_base @ T_tcp, then @ T_tool, then the touch-off offset
-        p_mid[i] = R_base[i, 0] * p_tcp[0] + R_base[i, 1] * p_tcp[1] + R_base[i, 2] * p_tcp[2] + p_base[i]
+        p_mid[i] = f[0, i, 0] * p_tcp[0] + f[0, i, 1] * p_tcp[1] + f[0, i, 2] * p_tcp[2] + f[0, i, 3]
         for c in range(3):
-            tmp[i, c] = R_base[i, 0] * R_tcp[0, c] + R_base[i, 1] * R_tcp[1, c] + R_base[i, 2] * R_tcp[2, c]
+            tmp[i, c] = f[0, i, 0] * R_tcp[0, c] + f[0, i, 1] * R_tcp[1, c] + f[0, i, 2] * R_tcp[2, c]
     for i in range(3):
-        p_out[i] = (tmp[i, 0] * p_tool[0] + tmp[i, 1] * p_tool[1] + tmp[i, 2] * p_tool[2] + p_mid[i]) - frames[3, 3, i]
+        p_out[i] = (tmp[i, 0] * f[1, 0, 3] + tmp[i, 1] * f[1, 1, 3] + tmp[i, 2] * f[1, 2, 3] + p_mid[i]) - f[3, 3, i]
         for c in range(3):
-            R_out[i, c] = tmp[i, 0] * R_tool[0, c] + tmp[i, 1] * R_tool[1, c] + tmp[i, 2] * R_tool[2, c]
+            R_out[i, c] = tmp[i, 0] * f[1, 0, c] + tmp[i, 1] * f[1, 1, c] + tmp[i, 2] * f[1, 2, c]
 
 
 @njit
@@ -166,7 +166,8 @@ def _row_overlaps(R: np.ndarray, t: np.ndarray, ga: Arrays, gb: Arrays, tab: Arr
     far2 = gb[14]
     normals, offsets, faces, out_dir, out_lim, p0, d, dd, vertices = (tab[0], tab[1], tab[2], tab[3], tab[4], tab[5],
                                                                       tab[6], tab[7], tab[8])
-    hit[:] = False
+    for p in range(hit.shape[0]):
+        hit[p] = False
     near = np.empty(body_b.shape[0], dtype=np.int64)
     n_near = _near_boxes(R, t, ga[8], gb, near)
     if n_near == 0:
@@ -205,7 +206,8 @@ def _row_overlaps(R: np.ndarray, t: np.ndarray, ga: Arrays, gb: Arrays, tab: Arr
             p = body_a[ia] * n_b_bodies + body_b[j]
             if found == 1 and out[0] < 0.0 and (not hit[p] or out[0] < best[p, 0]):
                 hit[p] = True
-                best[p, :] = out
+                for i in range(10):
+                    best[p, i] = out[i]
     return True
 
 
@@ -308,7 +310,8 @@ def probe_drogue_rows(q_a: np.ndarray, q_b: np.ndarray, w0: np.ndarray, rob_a: A
             pen[k] = _row_contact(Rdp[k], tdp[k], hit, best, law, k_t, prev, prev_valid, wrench[k])
             n_contact += 1
         else:  # a row out of contact drops every anchor
-            prev_valid[:] = False
+            for p in range(n_pairs):
+                prev_valid[p] = False
         for i in range(6):
             w[i] = wrench[k, i]
     return Ra, pa, Rb, pb, Rdp, tdp, wrench, pen, prev, prev_valid, n_contact, m
