@@ -62,14 +62,15 @@ def _external(w: np.ndarray, carries_a: bool, rel_R: np.ndarray, rel_t: np.ndarr
 
 
 @njit
-def _robot_row(q_link: np.ndarray, ext: np.ndarray, rob: Arrays, q: np.ndarray, R_tcp: np.ndarray,
-               p_tcp: np.ndarray, tmp: np.ndarray, p_mid: np.ndarray, R_out: np.ndarray, p_out: np.ndarray) -> None:
+def _robot_row(q_link: np.ndarray, ext: np.ndarray, jac: np.ndarray, stiffness: np.ndarray, signs: np.ndarray,
+               axes: np.ndarray, trans: np.ndarray, rots: np.ndarray, has_rot: np.ndarray, frames: np.ndarray,
+               q: np.ndarray, R_tcp: np.ndarray, p_tcp: np.ndarray, tmp: np.ndarray, p_mid: np.ndarray,
+               R_out: np.ndarray, p_out: np.ndarray) -> None:
     """One robot's specimen pose in the lab (``R_out``, ``p_out``) at link positions ``q_link`` deflected by the
-    load ``ext`` (base axes): compliance, the true chain, base, tool error and touch-off offset. ``rob``:
-    Jacobian, TCP rotation (both at the motion's target), stiffness, the chain (axis signs, axes,
-    translations, rotations, has-rotation) and the frames of ``fused_ball._frames``."""
-    jac, stiffness, signs, axes, trans, rots, has_rot, frames = (rob[0], rob[2], rob[3], rob[4], rob[5], rob[6],
-                                                                 rob[7], rob[8])
+    load ``ext`` (base axes): compliance (Jacobian and stiffness), the true chain (axis signs, axes,
+    translations, rotations, has-rotation), base, tool error and touch-off offset (``frames`` as
+    ``fused_ball._frames`` lays them out). Arrays, not the robot's tuple: numba compiles a tuple handed on
+    to a callee into far more code."""
     for j in range(q.shape[0]):
         tau = 0.0
         for i in range(6):
@@ -104,42 +105,29 @@ def _culled(x: np.ndarray, ia: int, j: int, thin_axes: np.ndarray, thin_c: np.nd
 
 
 @njit
-def _pair(ka: int, kb: int, ra: float, ha: float, j: int, centre: np.ndarray, axis: np.ndarray, ci: np.ndarray,
-          pos_b: np.ndarray, axis_b: np.ndarray, radius_b: np.ndarray, half_b: np.ndarray, normals: np.ndarray,
-          offsets: np.ndarray, faces: np.ndarray, out_dir: np.ndarray, out_lim: np.ndarray, p0: np.ndarray,
-          d: np.ndarray, dd: np.ndarray, vertices: np.ndarray, s: np.ndarray, out: np.ndarray) -> int:
+def _pair(ka: int, kb: int, ra: float, ha: float, j: int, centre: np.ndarray, axis: np.ndarray, pos_b: np.ndarray,
+          axis_b: np.ndarray, radius_b: np.ndarray, half_b: np.ndarray, out: np.ndarray) -> bool:
     """The closed form of a's element (kind ``ka``, radius ``ra``, half-length ``ha``; placed at ``centre`` along
-    ``axis``) and b's element ``j`` into ``out``: 1 if it gave one, 0 if the pair is proven apart, -1 if it
-    needs fcl (the caller stops)."""
-    if ka == SPHERE:
-        if kb == CONVEX:
-            sphere_convex_one(centre[0], centre[1], centre[2], ra, ci[j], normals, offsets, faces, out_dir, out_lim,
-                              p0, d, dd, True, s, out)
-            return 1
-        if kb == CYLINDER:
-            sphere_cylinder_one(centre, ra, pos_b[j], axis_b[j], radius_b[j], half_b[j], out)
-            return 1
-        if kb == SPHERE:
-            sphere_sphere_one(centre, ra, pos_b[j], radius_b[j], out)
-            return 1
-    elif ka == CYLINDER:
-        if kb == CONVEX:
-            apart = cylinder_apart_one(centre[0], centre[1], centre[2], axis[0], axis[1], axis[2], ra, ha, ci[j],
-                                       normals, offsets, vertices)
-            return 0 if apart else -1
-        if kb == SPHERE:  # a shaft past a latch roller
-            cylinder_sphere_one(centre, axis, ra, ha, pos_b[j], radius_b[j], out)
-            return 1
-    return -1
+    ``axis``) and b's element ``j`` into ``out`` for the pairs without a polytope (the row loop takes those):
+    the tip on the seat or a roller, the shaft on a roller; False if the pair has none (fcl: the caller stops)."""
+    if ka == SPHERE and kb == CYLINDER:
+        sphere_cylinder_one(centre, ra, pos_b[j], axis_b[j], radius_b[j], half_b[j], out)
+    elif ka == SPHERE and kb == SPHERE:
+        sphere_sphere_one(centre, ra, pos_b[j], radius_b[j], out)
+    elif ka == CYLINDER and kb == SPHERE:  # a shaft past a latch roller
+        cylinder_sphere_one(centre, axis, ra, ha, pos_b[j], radius_b[j], out)
+    else:
+        return False
+    return True
 
 
 @njit
-def _near_boxes(R: np.ndarray, t: np.ndarray, hull: np.ndarray, gb: Arrays, near: np.ndarray) -> int:
+def _near_boxes(R: np.ndarray, t: np.ndarray, hull: np.ndarray, thin_axes: np.ndarray, thin_c: np.ndarray,
+                thin_half: np.ndarray, near: np.ndarray) -> int:
     """b's boxes (ascending, into ``near``; their count returned) whose slab a sphere around all of a's
     bounding spheres reaches: ``hull`` = (centre in a's frame (3), radius, margin). A box it misses no
     element sphere reaches (``|x . n - c| <= |X . n - c| + |x - X|`` and ``|x - X| + r <= radius``; the
     margin, 1e-9 m, dwarfs the rounding), so only these go through the reference's tests."""
-    thin_axes, thin_c, thin_half = gb[3], gb[4], gb[13]
     x0 = R[0, 0] * hull[0] + R[0, 1] * hull[1] + R[0, 2] * hull[2] + t[0]
     x1 = R[1, 0] * hull[0] + R[1, 1] * hull[1] + R[1, 2] * hull[2] + t[1]
     x2 = R[2, 0] * hull[0] + R[2, 1] * hull[1] + R[2, 2] * hull[2] + t[2]
@@ -169,7 +157,7 @@ def _row_overlaps(R: np.ndarray, t: np.ndarray, ga: Arrays, gb: Arrays, tab: Arr
     for p in range(hit.shape[0]):
         hit[p] = False
     near = np.empty(body_b.shape[0], dtype=np.int64)
-    n_near = _near_boxes(R, t, ga[8], gb, near)
+    n_near = _near_boxes(R, t, ga[8], thin_axes, thin_c, gb[13], near)
     if n_near == 0:
         return True
     x, centre, axis = np.empty(3), np.empty(3), np.empty(3)
@@ -192,19 +180,15 @@ def _row_overlaps(R: np.ndarray, t: np.ndarray, ga: Arrays, gb: Arrays, tab: Arr
             if ka == SPHERE and kb == CONVEX:  # the common pairs written here: a call per pair costs more
                 sphere_convex_one(centre[0], centre[1], centre[2], ra, ci[j], normals, offsets, faces, out_dir,
                                   out_lim, p0, d, dd, True, s, out)
-                found = 1
             elif ka == CYLINDER and kb == CONVEX:
                 if cylinder_apart_one(centre[0], centre[1], centre[2], axis[0], axis[1], axis[2], ra, ha, ci[j],
                                       normals, offsets, vertices):
                     continue
                 return False
-            else:
-                found = _pair(ka, kb, ra, ha, j, centre, axis, ci, pos_b, axis_b, radius_b, half_b, normals,
-                              offsets, faces, out_dir, out_lim, p0, d, dd, vertices, s, out)
-                if found < 0:
-                    return False
+            elif not _pair(ka, kb, ra, ha, j, centre, axis, pos_b, axis_b, radius_b, half_b, out):
+                return False
             p = body_a[ia] * n_b_bodies + body_b[j]
-            if found == 1 and out[0] < 0.0 and (not hit[p] or out[0] < best[p, 0]):
+            if out[0] < 0.0 and (not hit[p] or out[0] < best[p, 0]):
                 hit[p] = True
                 for i in range(10):
                     best[p, i] = out[i]
@@ -270,7 +254,8 @@ def probe_drogue_rows(q_a: np.ndarray, q_b: np.ndarray, w0: np.ndarray, rob_a: A
     (P,) after the last row, the rows in contact, and the rows done (m, or the first row that needs fcl).
 
     ``q_a``, ``q_b`` (m, n) link positions of the robots carrying probe and drogue, behind their backlash;
-    ``w0`` the wrench before the motion; ``rob_*`` as :func:`_robot_row` takes them; ``rel_R``, ``rel_t``
+    ``w0`` the wrench before the motion; ``rob_*`` each robot's Jacobian and TCP rotation at the motion's
+    target, then what :func:`_robot_row` takes after the Jacobian, in its order; ``rel_R``, ``rel_t``
     the motion's target ``T_A_B``; ``ga``, ``gb``, ``tab`` the element arrays of ``BatchOverlaps`` (a: kind,
     body, sphere centre, origin, axis, radius, half-length, sphere radius, the sphere around them all as
     :func:`_near_boxes` takes it; b: kind, body, polytope index, the culling's thin axes, slab centres,
@@ -291,12 +276,14 @@ def probe_drogue_rows(q_a: np.ndarray, q_b: np.ndarray, w0: np.ndarray, rob_a: A
     best, hit, out = np.zeros((n_pairs, 10)), np.zeros(n_pairs, dtype=np.bool_), np.empty(10)
     prev, prev_valid = anchors.copy(), valid.copy()
     n_contact = 0
+    ja, rTa, ka, sa, xa, ta, ra, ha, fa = rob_a
+    jb, rTb, kb, sb, xb, tb, rb, hb, fb = rob_b
     for k in range(m):
         # 1-2. both robots deflected by the previous row's wrench; T_drogue_probe = T_lab_d^-1 T_lab_p
-        _external(w, True, rel_R, rel_t, rob_a[1], ext)
-        _robot_row(q_a[k], ext, rob_a, qa, R_tcp, p_tcp, tmp, p_mid, Ra[k], pa[k])
-        _external(w, False, rel_R, rel_t, rob_b[1], ext)
-        _robot_row(q_b[k], ext, rob_b, qb, R_tcp, p_tcp, tmp, p_mid, Rb[k], pb[k])
+        _external(w, True, rel_R, rel_t, rTa, ext)
+        _robot_row(q_a[k], ext, ja, ka, sa, xa, ta, ra, ha, fa, qa, R_tcp, p_tcp, tmp, p_mid, Ra[k], pa[k])
+        _external(w, False, rel_R, rel_t, rTb, ext)
+        _robot_row(q_b[k], ext, jb, kb, sb, xb, tb, rb, hb, fb, qb, R_tcp, p_tcp, tmp, p_mid, Rb[k], pb[k])
         for i in range(3):
             dp[i] = pa[k, i] - pb[k, i]
         for i in range(3):  # R_d^T R_p and R_d^T (p_p - p_d), summed as the reference's einsum
