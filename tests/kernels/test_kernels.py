@@ -307,3 +307,20 @@ def test_distance_in_b_is_the_nearest_body_pair_asked_one_by_one() -> None:
             nearest.body_a, nearest.body_b, nearest.signed_distance_m)
         if k == 220:
             assert (found.body_b, round(found.signed_distance_m, 5)) == ("canopy", -0.03116)
+
+
+def test_the_kernel_cache_is_named_by_every_kernel_source(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """numba's cache checks a kernel's own file only; the folder named by all kernel sources makes an edit
+    of a called kernel (another file) compile afresh instead of loading stale code."""
+    from rpsdt_cosim.kernels import _jit
+
+    (tmp_path / "a.py").write_text("x = 1\n")
+    (tmp_path / "b.py").write_text("y = 2\n")
+    before = _jit.sources_digest(tmp_path)
+    (tmp_path / "b.py").write_text("y = 3\n")
+    assert _jit.sources_digest(tmp_path) != before
+    (tmp_path / "b.py").write_text("y = 2\n")
+    assert _jit.sources_digest(tmp_path) == before
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cache"))
+    assert _jit.cache_dir() == tmp_path / "cache" / f"numba-{_jit.sources_digest()}"
+    assert _jit.cache_dir().is_dir()

@@ -8,15 +8,53 @@ numba is imported when the first kernel runs, not when the package is: a command
 from __future__ import annotations
 
 import functools
+import hashlib
 import importlib.util
 import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar, cast
 
 F = TypeVar("F", bound=Callable[..., Any])
 
 _available = importlib.util.find_spec("numba") is not None
 _enabled = _available and os.environ.get("RPSDT_COSIM_KERNELS", "1") != "0"
+_cache_ready = False
+
+
+def sources_digest(folder: Path = Path(__file__).parent) -> str:
+    """A digest of every kernel module's source. A compiled kernel holds the kernels it calls from other
+    files, and numba's cache checks only the kernel's own file: edit ``overlap.py`` alone and a cached
+    ``deflected_probe`` would keep the old code. The cache lives in a folder named by this digest instead."""
+    digest = hashlib.sha256()
+    for path in sorted(folder.glob("*.py")):
+        digest.update(path.name.encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def cache_dir() -> Path:
+    """Where the compiled kernels are cached: ``numba-<digest>`` under ``NUMBA_CACHE_DIR`` if set, else under
+    this package's ``__pycache__``, else (not writable) under ``~/.cache/rpsdt-cosim``."""
+    name = f"numba-{sources_digest()}"
+    given = os.environ.get("NUMBA_CACHE_DIR")
+    bases = [Path(given)] if given else [Path(__file__).parent / "__pycache__", Path.home() / ".cache" / "rpsdt-cosim"]
+    for base in bases:
+        folder = base / name
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            continue
+        if os.access(folder, os.W_OK):
+            return folder
+    return Path(given) if given else Path.home() / ".cache" / "rpsdt-cosim" / name
+
+
+def _use_cache_dir(numba: Any) -> None:
+    global _cache_ready
+    if not _cache_ready:
+        numba.config.CACHE_DIR = str(cache_dir())
+        _cache_ready = True
 
 
 class _LazyKernel:
@@ -32,6 +70,7 @@ class _LazyKernel:
         if self._compiled is None:
             import numba
 
+            _use_cache_dir(numba)
             # The kernels this one calls (the globals its code names) must be numba's own dispatchers
             # when numba compiles it.
             module_globals = self._fn.__globals__
