@@ -3,7 +3,8 @@
 Every variant runs the CLI in its own process (``--no-figures --quiet --no-supervise``) in the same call
 of this script, so the ratios compare runs on the same machine under the same load:
 
-* ``kernels``: this tree as shipped (numba kernels, their cache warm after the first variant to use them);
+* ``kernels``: this tree as shipped, with the numba cache as it is: run each scenario once beforehand (to its
+  first contact is enough) so that it is warm, or this variant pays the compile too;
 * ``numpy``: this tree with ``RPSDT_COSIM_KERNELS=0`` (the numpy reference paths the kernels are tested
   against); its summary is the kernels' to rounding (the table gives the largest relative difference:
   the controller kernel runs the cycle-by-cycle recursion where numpy uses its closed form, the IK kernel
