@@ -44,10 +44,15 @@ def test_ctrl_c_to_the_process_group_leaves_no_worker_traceback(tmp_path: Path, 
     proc = subprocess.Popen([sys.executable, "-m", "rpsdt_cosim", str(ROOT / "scenarios" / "droptest.toml"),
                              "--out", str(out), "--quiet", "--no-figures"], stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
-    deadline = time.monotonic() + 60.0
-    while not (out / "run.mcap").exists() and time.monotonic() < deadline:
+    # Into the run: the log has grown past what opening it wrote (the master's first chunk, ~1 s in), so the
+    # reference worker, forked before the master starts, is running. Waiting for the file alone raced a
+    # loaded machine: the interrupt then came before the fork and the summary rightly had no reference.
+    log, deadline = out / "run.mcap", time.monotonic() + 60.0
+    while not log.exists() and time.monotonic() < deadline:
         time.sleep(0.05)
-    time.sleep(0.5)  # into the run, with the worker still simulating the drop rig
+    opened = log.stat().st_size if log.exists() else 0
+    while log.exists() and log.stat().st_size <= opened and time.monotonic() < deadline:
+        time.sleep(0.05)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
