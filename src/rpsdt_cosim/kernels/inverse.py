@@ -103,19 +103,6 @@ def _add_chord(J0_inv: np.ndarray, err: np.ndarray, q: np.ndarray) -> float:
 
 
 @njit
-def _chord_size(J0_inv: np.ndarray, err: np.ndarray) -> float:
-    """The largest component of ``J0^-1 e``."""
-    largest = 0.0
-    for j in range(J0_inv.shape[0]):
-        for r in range(err.shape[1]):
-            acc = 0.0
-            for i in range(6):
-                acc += J0_inv[j, i] * err[i, r]
-            largest = max(largest, abs(acc))
-    return largest
-
-
-@njit
 def chord_solve(seed: np.ndarray, J0_inv: np.ndarray, paired: np.ndarray, positions: np.ndarray,
                 fit_rows: np.ndarray, fit_T: np.ndarray, axis_signs: np.ndarray, axes: np.ndarray,
                 trans: np.ndarray, rots: np.ndarray, has_rot: np.ndarray, mode: np.ndarray, source: np.ndarray,
@@ -172,8 +159,10 @@ def chord_solve(seed: np.ndarray, J0_inv: np.ndarray, paired: np.ndarray, positi
             _add_chord(J0_inv, err, q)  # verified; the chord step takes the residual ~|q - seed| further down
             return q, True
         size = max(err_p, err_r)
-        if size >= 0.5 * previous or _chord_size(J0_inv, err) > max_step_rad:
+        if size >= 0.5 * previous:
             return q, False
-        _add_chord(J0_inv, err, q)
+        # (the joints after a refused step are not used: False discards them, as the numpy path's None)
+        if _add_chord(J0_inv, err, q) > max_step_rad:
+            return q, False
         previous = size
     return q, False

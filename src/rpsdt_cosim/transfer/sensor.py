@@ -131,9 +131,7 @@ class FtSensor:
         if kernels.enabled():  # the same operations per sample in one compiled pass
             samples, n_saturated, last = digitised_stream(np.ascontiguousarray(true), samples_per_row, noise,
                                                           self._bias, self._std, self._range, self._lsb, self._offset)
-            self._samples += n
-            self._saturated_samples += n_saturated
-            self._last_saturated = last
+            self._count(n, n_saturated, last)
             out: Vector = samples
             return out
         noise *= self._per_channel("std", n)
@@ -224,7 +222,11 @@ class FtSensor:
         counts = np.round(clipped / lsb)
         counts *= lsb
         counts -= self._offset  # (6,) over (n, 6): the same subtraction per sample as sample_block's
+        self._count(n, n_saturated, last)
+        return np.asarray(counts)
+
+    def _count(self, n: int, n_saturated: int, last_saturated: bool) -> None:
+        """Book ``n`` samples taken, ``n_saturated`` of them at full scale, the last one so or not."""
         self._samples += n
         self._saturated_samples += n_saturated
-        self._last_saturated = last
-        return np.asarray(counts)
+        self._last_saturated = last_saturated

@@ -27,8 +27,6 @@ from rpsdt_cosim.transfer.specimen.probe_drogue import (
     FrictionAnchor,
     ProbeDrogueContact,
     ProbeDrogueState,
-    _is_roller,
-    latch_stiffness_n_per_m,
 )
 
 Vector = np.ndarray
@@ -93,11 +91,8 @@ def _geometry(batch: BatchOverlaps) -> tuple[Arrays, Arrays, Arrays]:
 
 
 def _law(contact: ProbeDrogueContact) -> Vector:
-    """(P, 2) per body pair: normal stiffness and friction coefficient, as ``evaluate_path`` sets them."""
-    p = contact.params
-    roller = np.array([_is_roller(name) for name in contact.batch_geometry().pair_names])
-    return np.column_stack((np.where(roller, latch_stiffness_n_per_m(p), p.normal_stiffness_n_per_m),
-                            np.where(roller, 0.0, p.friction_coefficient)))
+    """(P, 2) per body pair: normal stiffness and friction coefficient, as ``evaluate_path`` uses them."""
+    return np.column_stack(contact.pair_law())
 
 
 def _constants(imp: LabImperfections, contact: ProbeDrogueContact) -> tuple[Any, ...]:

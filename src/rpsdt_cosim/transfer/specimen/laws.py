@@ -11,7 +11,7 @@ from typing import Any
 from rpsdt_cosim.spatial import Pose, PoseBatch
 from rpsdt_cosim.transfer.specimen.lab_specimen import ContactPath, ContactSample
 from rpsdt_cosim.transfer.specimen.probe_drogue import ProbeDrogueContact
-from rpsdt_cosim.transfer.specimen.tennis_ball import Branch, TennisBallLaw, TennisBallParams, TennisBallState
+from rpsdt_cosim.transfer.specimen.tennis_ball import TennisBallLaw, TennisBallParams, TennisBallState
 
 
 class TennisBallNormalLaw:
@@ -33,10 +33,7 @@ class TennisBallNormalLaw:
         return self.law.state().to_dict()
 
     def restore(self, state: Mapping[str, Any]) -> None:
-        values = dict(state)
-        values["branch"] = Branch(int(values["branch"]))
-        values["creep_phi"] = tuple(values["creep_phi"])
-        self.law.restore(TennisBallState(**values))
+        self.law.restore(TennisBallState.from_dict(dict(state)))
 
 
 class ProbeDrogueSpecimen:

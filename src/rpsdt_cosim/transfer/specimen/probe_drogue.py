@@ -242,6 +242,14 @@ class ProbeDrogueContact:
             self._batch = BatchOverlaps(self.probe, self.drogue, drogue_convex_shapes(self.drogue, self.params.scale))
         return self._batch
 
+    def pair_law(self) -> tuple[Vector, Vector]:
+        """Normal stiffness (N/m) and friction coefficient of each body pair of :meth:`batch_geometry`: the
+        latch rollers' own stiffness and no friction (they roll)."""
+        p = self.params
+        roller = np.array([_is_roller(name) for name in self.batch_geometry().pair_names])
+        return (np.where(roller, latch_stiffness_n_per_m(p), p.normal_stiffness_n_per_m),
+                np.where(roller, 0.0, p.friction_coefficient))
+
     def evaluate_path(self, poses_lab_probe: PoseBatch, poses_lab_drogue: PoseBatch, lab_dt_s: float,
                       advance: bool = True) -> tuple[Vector, Vector]:
         """:meth:`wrench_on_drogue` at every row in turn (or :meth:`peek` at each if not ``advance``).
@@ -290,10 +298,7 @@ class ProbeDrogueContact:
             p = self.params
             k_t = p.tangential_stiffness_n_per_m
             pair_names = batch.pair_names
-            # Per body pair: the latch rollers' own stiffness and no friction (they roll).
-            roller = np.array([_is_roller(name) for name in pair_names])
-            k_pair = np.where(roller, latch_stiffness_n_per_m(p), p.normal_stiffness_n_per_m)
-            mu_pair = np.where(roller, 0.0, p.friction_coefficient)
+            k_pair, mu_pair = self.pair_law()
             f_n = np.take(k_pair, which) * depth
             limit = np.take(mu_pair, which) * f_n
             if kernels.enabled():  # the same recursion, compiled, with the anchors in arrays by pair
