@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from array import array
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -45,7 +47,9 @@ class RunHistory:
 
     output_names: dict[str, tuple[str, ...]] = field(default_factory=dict)
     times: list[float] = field(default_factory=list)
-    outputs: dict[str, list[list[float]]] = field(default_factory=dict)
+    #: Each sample's outputs as a packed row of doubles (8 bytes a value; a list of floats takes 32, and
+    #: the AAR's 265 hose outputs a sample were most of the run's memory growth).
+    outputs: dict[str, list[Sequence[float]]] = field(default_factory=dict)
     gap_m: list[float] = field(default_factory=list)
     force_b: list[list[float]] = field(default_factory=list)
     phase: list[str] = field(default_factory=list)
@@ -53,15 +57,15 @@ class RunHistory:
 
     def add_sample(self, t: float, values: dict[str, list[float]], gap_m: float, wrench: list[float],
                    phase: str) -> None:
-        """Append one sample; the lists are kept as given, not copied: hand over lists nobody mutates
-        (the master passes each substructure's freshly read ``values`` and a new wrench list)."""
+        """Append one sample: each substructure's values packed into a row of doubles; the wrench list is
+        kept as given (hand over one nobody mutates)."""
         self.times.append(t)
         outputs = self.outputs
         for name, vals in values.items():
             rows = outputs.get(name)
             if rows is None:
                 rows = outputs[name] = []
-            rows.append(vals)
+            rows.append(array("d", vals))
         self.gap_m.append(gap_m)
         self.force_b.append(wrench)
         self.phase.append(phase)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from array import array
 from pathlib import Path
 
 from rpsdt_cosim.master.history import PseudostepRecord, RunHistory
@@ -19,7 +20,7 @@ def history_from_log(run_dir: Path, segments: int, output_names: dict[str, tuple
         history.force_b.append([float(v) for v in msg["wrench_b_sim"]])
         history.phase.append(str(msg["phase"]))
     for name, names in output_names.items():
-        history.outputs[name] = [[float(msg[v]) for v in names]
+        history.outputs[name] = [array("d", [float(msg[v]) for v in names])
                                  for msg in log.messages(f"/substructure/{name}", upto_ns)]
     history.pseudosteps = [PseudostepRecord(**msg) for msg in log.messages("/pseudostep", upto_ns)]
     return history
