@@ -22,6 +22,7 @@ from rpsdt_cosim.fmu.build import needs_build
 from rpsdt_cosim.fmu.check import check_fmu_variables
 from rpsdt_cosim.fmu.substructure import Substructure
 from rpsdt_cosim.geometry.phase import BodyGeometry, GapBetween
+from rpsdt_cosim.kernels import warmup
 from rpsdt_cosim.kinds import RunResult, kind_for
 from rpsdt_cosim.master.checkpoint import Checkpoint, read_checkpoint, write_checkpoint
 from rpsdt_cosim.master.history import RunHistory
@@ -377,6 +378,8 @@ def _run_locked(sc: Scenario, out_dir: Path, figures: bool, progress: bool,
                 on_progress: Callable[[MasterState], None] | None, resume: Checkpoint | None,
                 tee: Callable[[Channel, int, bytes], None] | None) -> RunOutcome:
     started = time.perf_counter()
+    if sc.transfer.kind == "emulated":  # a cold cache: a second process compiles the longest kernels meanwhile
+        warmup.start(sc.transfer.specimen_kind)
     run, segment = _open_run(sc, out_dir, resume)
     run.recorder.tee = tee
     line = progress_bar(progress, sc, resume)

@@ -20,6 +20,9 @@ F = TypeVar("F", bound=Callable[..., Any])
 _available = importlib.util.find_spec("numba") is not None
 _enabled = _available and os.environ.get("RPSDT_COSIM_KERNELS", "1") != "0"
 _cache_ready = False
+# Kernels another process is compiling into the cache (kernels/warmup.py), and how to wait for it.
+_compiled_elsewhere: set[str] = set()
+_wait_for_elsewhere: Callable[[], None] | None = None
 
 
 def sources_digest(folder: Path = Path(__file__).parent) -> str:
@@ -28,6 +31,8 @@ def sources_digest(folder: Path = Path(__file__).parent) -> str:
     ``deflected_probe`` would keep the old code. The cache lives in a folder named by this digest instead."""
     digest = hashlib.sha256()
     for path in sorted(folder.glob("*.py")):
+        if path.name == "warmup.py":  # no kernel in it: editing it keeps the cache
+            continue
         digest.update(path.name.encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
@@ -48,6 +53,23 @@ def cache_dir() -> Path:
         if os.access(folder, os.W_OK):
             return folder
     return Path(given) if given else Path.home() / ".cache" / "rpsdt-cosim" / name
+
+
+def wait_before_compiling(keys: set[str], wait: Callable[[], None]) -> None:
+    """Before compiling any of ``keys`` (``module:function``), call ``wait`` once: another process is
+    compiling them into the cache, and loading them from there afterwards costs almost nothing."""
+    global _wait_for_elsewhere
+    _compiled_elsewhere.clear()
+    _compiled_elsewhere.update(keys)
+    _wait_for_elsewhere = wait
+
+
+def _await_elsewhere(key: str) -> None:
+    global _wait_for_elsewhere
+    if key in _compiled_elsewhere and _wait_for_elsewhere is not None:
+        wait, _wait_for_elsewhere = _wait_for_elsewhere, None
+        _compiled_elsewhere.clear()
+        wait()
 
 
 def _use_cache_dir(numba: Any) -> None:
@@ -78,6 +100,7 @@ class _LazyKernel:
                 value = module_globals.get(name)
                 if isinstance(value, _LazyKernel) and value is not self:
                     module_globals[name] = value.compiled()
+            _await_elsewhere(f"{self._fn.__module__}:{self._fn.__name__}")
             self._compiled = numba.njit(cache=True, nogil=True)(self._fn)
         return self._compiled
 
