@@ -173,6 +173,7 @@ class SceneTap:
         size_b = _extent_m(self._shapes[sc.body_b])
         self._arrow_m_per_n = size_b / 500.0  # 500 N: the body's size
         self._text_m = 0.2 * size_b
+        self._point_size_m = 0.05 * size_b  # the contact point's sphere (the AAR's shapes: 2.5 % of a pseudostep)
         self._latest: dict[str, Mapping[str, Any]] = {}
         self._last_bodies_ns: int | None = None
         self._reached_shown = False
@@ -280,7 +281,7 @@ class SceneTap:
         p_sim, gap = self._contact.point(*poses)
         p_b = poses[1].inverse().transform_point(p_sim)
         self._point_b = p_b.tolist()
-        size = 0.05 * _extent_m(self._shapes[self.sc.body_b])
+        size = self._point_size_m
         return Entity("contact", body_frame(self.sc.body_b), [Shape("sphere", self._point_b, size=(size,) * 3,
                                                                     color=COLOR_CONTACT)],
                       metadata={"gap_m": repr(gap), "point_sim_m": repr(p_sim.tolist())})
