@@ -10,13 +10,16 @@ of this script, so the ratios compare runs on the same machine under the same lo
   the controller kernel runs the cycle-by-cycle recursion where numpy uses its closed form, the IK kernel
   forms the chord step without BLAS; ~1e-10 on the drop test, the passes' 1e-9 N tolerance amplified);
 * ``cold``: this tree with an empty numba cache (``NUMBA_CACHE_DIR`` a fresh folder): the first run after
-  install, which compiles the kernels;
+  install, which compiles the kernels, the longest in a worker process beside the run
+  (``rpsdt_cosim.kernels.warmup``; its CPU and memory are the "child" columns, with the drop test's
+  forked reference experiment);
+* ``cold_serial``: the same with ``RPSDT_COSIM_WARMUP=0``: every kernel compiled in the run's process;
 * ``against``: another checkout (``--against PATH``, e.g. ``git worktree add /tmp/old 003d360``), running
   *its own* copy of the scenario with its own package and FMUs. Its physics may differ from this tree's:
   the table shows its pseudosteps and lab time beside the wall time.
 
     python3 benchmarks/speed.py [--only droptest aar_12oclock] [--set run.stop_time_s=1.2] [--against PATH]
-                                [--variants kernels numpy cold against] [--out FILE]
+                                [--variants kernels numpy cold cold_serial against] [--out FILE]
 """
 
 from __future__ import annotations
@@ -42,8 +45,9 @@ try:
     code = main(sys.argv[1:])
 except SystemExit as exc:
     code = exc.code if isinstance(exc.code, int) else 1
-use = resource.getrusage(resource.RUSAGE_SELF)
-print("BENCH " + json.dumps({"exit": code, "max_rss_kb": use.ru_maxrss, "cpu_s": use.ru_utime + use.ru_stime}))
+use, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+print("BENCH " + json.dumps({"exit": code, "max_rss_kb": use.ru_maxrss, "cpu_s": use.ru_utime + use.ru_stime,
+                             "children_cpu_s": kids.ru_utime + kids.ru_stime, "children_max_rss_kb": kids.ru_maxrss}))
 """
 
 
@@ -58,7 +62,8 @@ def _run(tree: Path, scenario: str, overrides: list[str], out_dir: Path, env_ext
     proc = subprocess.run([sys.executable, "-c", _DRIVER, *args], capture_output=True, text=True, cwd=tree,
                           env=env, check=False)
     wall = time.perf_counter() - t0
-    report: dict[str, Any] = {"exit": proc.returncode, "max_rss_kb": None, "cpu_s": None}
+    report: dict[str, Any] = {"exit": proc.returncode, "max_rss_kb": None, "cpu_s": None, "children_cpu_s": None,
+                              "children_max_rss_kb": None}
     for line in proc.stdout.splitlines():
         if line.startswith("BENCH "):
             report = json.loads(line[6:])
@@ -66,6 +71,9 @@ def _run(tree: Path, scenario: str, overrides: list[str], out_dir: Path, env_ext
     summary = json.loads(summary_file.read_text()) if summary_file.exists() else {}
     return {"exit": report["exit"], "status": summary.get("status", "no summary"), "process_wall_s": wall,
             "run_wall_s": summary.get("wall_time_s"), "process_cpu_s": report["cpu_s"],
+            "children_cpu_s": report["children_cpu_s"],
+            "children_peak_rss_mb": None if report["children_max_rss_kb"] is None
+            else report["children_max_rss_kb"] / 1024.0,
             "n_pseudo_steps": summary.get("n_pseudo_steps"),
             "lab_time_s": summary.get("estimated_lab_time_s"),
             "peak_rss_mb": None if report["max_rss_kb"] is None else report["max_rss_kb"] / 1024.0,
@@ -103,7 +111,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="applied to every variant (e.g. run.stop_time_s=1.2)")
     parser.add_argument("--against", type=Path, default=None, help="another checkout (its own scenarios)")
     parser.add_argument("--variants", nargs="*", default=["kernels", "numpy", "cold", "against"],
-                        choices=["kernels", "numpy", "cold", "against"])
+                        choices=["kernels", "numpy", "cold", "cold_serial", "against"])
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "speed.json")
     args = parser.parse_args(argv)
     rows: list[dict[str, Any]] = []
@@ -117,8 +125,10 @@ def main(argv: list[str] | None = None) -> int:
                 env: dict[str, str] = {}
                 if variant == "numpy":
                     env["RPSDT_COSIM_KERNELS"] = "0"
-                if variant == "cold":
-                    env["NUMBA_CACHE_DIR"] = str(Path(tmp) / f"numba-cache-{scenario}")
+                if variant in ("cold", "cold_serial"):
+                    env["NUMBA_CACHE_DIR"] = str(Path(tmp) / f"numba-cache-{scenario}-{variant}")
+                if variant == "cold_serial":  # every kernel compiled in the run's own process, one by one
+                    env["RPSDT_COSIM_WARMUP"] = "0"
                 row[variant] = _run(tree, scenario, args.overrides, Path(tmp) / f"{scenario}-{variant}", env)
                 print(f"  {scenario} {variant}: {row[variant]['status']} in {row[variant]['run_wall_s']} s",
                       file=sys.stderr)
@@ -135,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
     print("wall = the run's own wall_time_s; cpu = the process's user + system time (steadier on a shared "
           "machine); ratios = variant / kernels, same machine, same call")
     print(f"{'scenario':<22} {'variant':<8} {'status':<10} {'wall s':>8} {'cpu s':>8} {'pseudo':>7} "
-          f"{'lab/wall':>9} {'peak MB':>8} {'wall x':>7} {'cpu x':>7}")
+          f"{'lab/wall':>9} {'peak MB':>8} {'wall x':>7} {'cpu x':>7} {'child cpu s':>11} {'child MB':>8}")
 
     def num(value: Any, fmt: str) -> str:
         return format(value, fmt) if isinstance(value, int | float) else "-"
@@ -149,7 +159,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{row['scenario']:<22} {variant:<8} {r['status']:<10} {num(r['run_wall_s'], '8.2f')} "
                   f"{num(r['process_cpu_s'], '8.2f')} {num(r['n_pseudo_steps'], '7d')} {num(lab_wall, '9.0f')} "
                   f"{num(r['peak_rss_mb'], '8.0f')} {num(row['ratio_to_kernels'].get(variant), '7.2f')} "
-                  f"{num(row['cpu_ratio_to_kernels'].get(variant), '7.2f')}")
+                  f"{num(row['cpu_ratio_to_kernels'].get(variant), '7.2f')} {num(r['children_cpu_s'], '11.2f')} "
+                  f"{num(r['children_peak_rss_mb'], '8.0f')}")
             for line in r["stderr_tail"]:
                 print(f"    {line}")
         for other in ("numpy", "against"):
