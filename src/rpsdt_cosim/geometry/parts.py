@@ -218,6 +218,11 @@ class Part:
                                                  for name in ("box_c", "box_axes", "box_half")))
         object.__setattr__(self, "_sphere_r", np.concatenate([c.sphere_r for c in cache]))
 
+    def reach_m(self) -> float:
+        """The largest distance of a point of the part from its frame's origin (m), by the elements' spheres."""
+        return max(float(np.linalg.norm(e.pose_part_element.transform_point(e.bound_centre_m))) + e.bound_radius_m
+                   for body in self.bodies for e in body.elements)
+
     def fcl_objects(self, pose_lab_part: Pose) -> list[Any]:
         """New ``fcl.CollisionObject`` s of every element, placed with the part at ``pose_lab_part``."""
         return [fcl.CollisionObject(e.geometry, _fcl_transform(pose_lab_part @ e.pose_part_element))

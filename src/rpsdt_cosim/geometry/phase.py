@@ -309,6 +309,14 @@ class GapBetween:
         if {body_a.shape, body_b.shape} & set(PART_SHAPES):
             self._parts = (full_scale_part(body_a.shape), full_scale_part(body_b.shape))
 
+    def reach_m(self) -> tuple[float, float]:
+        """How far a point of each body's geometry lies from its body frame's origin at most (m; inf if not
+        known): a rotation by theta moves no point further than 2 reach sin(theta / 2)."""
+        if self._parts is None:
+            return self.a.bounding_radius_m, self.b.bounding_radius_m
+        return (float(np.linalg.norm(self.a.offset.position_m)) + self._parts[0].reach_m(),
+                float(np.linalg.norm(self.b.offset.position_m)) + self._parts[1].reach_m())
+
     def translating(self, rot_a: np.ndarray, rot_b: np.ndarray) -> Callable[[Point, Point], float] | None:
         """The gap of two bodies held at fixed rotations, from their origins alone (None for AAR parts).
 

@@ -29,6 +29,7 @@ from rpsdt_cosim.master.energy import StepEnergy
 from rpsdt_cosim.master.history import PseudostepRecord, RunHistory
 from rpsdt_cosim.master.interface import Interface
 from rpsdt_cosim.master.noise import WrenchScatter, sensor_floor
+from rpsdt_cosim.master.rotating_bound import RotatingGapBound
 from rpsdt_cosim.master.state import (
     CONTACT,
     FREE,
@@ -111,6 +112,8 @@ class Master:
         self._gap_from_origins: Callable[[Point, Point], float] | None = (
             translating(self._body_a.rotation, self._body_b.rotation) if translating is not None else None)
         self._skip_above_m = scenario.steps.near_contact_m + GAP_BOUND_MARGIN_M
+        # Rotating bodies: the bound with each body's reach (master/rotating_bound.py), where the gap gives it.
+        self._rotating = None if self._bound_ok else RotatingGapBound.for_gap(gap)
         # The coupling scheme and the interface energy monitor (master/interface.py); zoh writes what the
         # master always wrote.
         ad = scenario.steps.adaptive_h_c
@@ -171,9 +174,14 @@ class Master:
         (translating) bodies moved since is still above the near-contact band: then the phase is free
         either way, and the bound stands in for the gap (it is never recorded or logged).
         """
-        query = self._query
+        query, rotating = self._query, self._rotating
         if not exact and query is not None:
             bound = gap_bound(query, self._body_a.origin_m(), self._body_b.origin_m())
+            if bound > self._skip_above_m:
+                return bound, False
+        if not exact and rotating is not None:
+            pose_a, pose_b = self._body_a.pose(), self._body_b.pose()
+            bound = rotating.bound(pose_a, pose_b)
             if bound > self._skip_above_m:
                 return bound, False
         if self._gap_from_origins is not None:
@@ -181,9 +189,12 @@ class Master:
             gap = self._gap_from_origins(origin_a, origin_b)
             self._query = (gap, origin_a, origin_b)
             return gap, True
-        gap = float(self.gap(self._body_a.pose(), self._body_b.pose()))
+        pose_a, pose_b = self._body_a.pose(), self._body_b.pose()
+        gap = float(self.gap(pose_a, pose_b))
         if self._bound_ok:
             self._query = (gap, self._body_a.origin_m(), self._body_b.origin_m())
+        elif rotating is not None:
+            rotating.remember(gap, pose_a, pose_b)
         return gap, True
 
     def _set_wrench(self, wrench_b: Wrench, pose_a: Pose, pose_b: Pose) -> None:
@@ -514,6 +525,8 @@ class Master:
         self._steps_since_record = int(snapshot["steps_since_record"])
         self._flags_set = None  # the restored FMU states hold their own flags: write them afresh
         self._query = None
+        if self._rotating is not None:
+            self._rotating.forget()
         if self.adaptive is not None and "adaptive" in snapshot:
             self.adaptive.restore(snapshot["adaptive"])
         if "interface" in snapshot:
