@@ -104,3 +104,25 @@ def _twice(x: float) -> float:
 
 def _thrice(x: float) -> float:
     return 3.0 * x
+
+
+def test_a_second_run_waits_on_the_first_runs_worker(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The lock held (as a worker of another run holds it): no second worker, and the wait ends at release."""
+    import fcntl
+    import threading
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(_jit, "_compiled_elsewhere", set())
+    monkeypatch.setattr(_jit, "_wait_for_elsewhere", None)
+    spawned: list[object] = []
+    monkeypatch.setattr(warmup.subprocess, "Popen", lambda *a, **k: spawned.append(a))
+    lock_path = _jit.cache_dir() / "warm-tennis_ball.lock"
+    with open(lock_path, "a") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        assert warmup.start("tennis_ball", cpus=2)
+        assert spawned == []
+        wait = _jit._wait_for_elsewhere
+        assert wait is not None
+        threading.Timer(0.3, lambda: fcntl.flock(held, fcntl.LOCK_UN)).start()
+        wait()  # returns once the holder lets go
+        assert warmup._lock_state(lock_path) == "free"

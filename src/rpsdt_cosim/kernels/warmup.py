@@ -20,7 +20,6 @@ afresh.
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import json
 import os
 import subprocess
@@ -101,17 +100,21 @@ def _paths(kind: str) -> tuple[Path, Path]:
     return folder / f"warm-{kind}.lock", folder / f"warm-{kind}.done"
 
 
-def _wait_on(lock_path: Path, done_path: Path, worker: subprocess.Popen[bytes] | None) -> Callable[[], None]:
-    """A call that returns once the worker has ended (its lock released): the kernels are cached, or not."""
+#: How long a run waits for a worker before it compiles the worker's kernels itself (s): far more than the
+#: longest compile measured (the AAR's row solve, ~30 s of CPU on a loaded 2-core machine).
+WAIT_LIMIT_S = 600.0
+
+
+def _wait_on(lock_path: Path, worker: subprocess.Popen[bytes] | None) -> Callable[[], None]:
+    """A call that returns once the worker has ended (its lock released) or after ``WAIT_LIMIT_S``."""
 
     def wait() -> None:
+        deadline = time.monotonic() + WAIT_LIMIT_S
         if worker is not None:
-            worker.wait()
-        try:
-            with open(lock_path, "a") as lock:
-                fcntl.flock(lock, fcntl.LOCK_EX)  # a worker of another run: held until it ends
-        except OSError:
-            pass
+            with contextlib.suppress(subprocess.TimeoutExpired):
+                worker.wait(timeout=WAIT_LIMIT_S)
+        while _lock_state(lock_path) == "held" and time.monotonic() < deadline:  # a worker of another run
+            time.sleep(0.2)
 
     return wait
 
@@ -131,30 +134,39 @@ def start(kind: str, cpus: int | None = None) -> bool:
         return False
     share = worker_share(kernels)
     worker: subprocess.Popen[bytes] | None = None
-    if _lock_is_free(lock_path):
+    state = _lock_state(lock_path)
+    if state == "unusable":
+        return False
+    if state == "free":
         try:
             worker = subprocess.Popen([sys.executable, "-m", __name__, kind, *(p.key for p in share)],
                                       stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                       stderr=subprocess.DEVNULL, start_new_session=True)
         except OSError:
             return False
-    _jit.wait_before_compiling({p.key for p in share}, _wait_on(lock_path, done_path, worker))
+    _jit.wait_before_compiling({p.key for p in share}, _wait_on(lock_path, worker))
     return True
 
 
-def _lock_is_free(lock_path: Path) -> bool:
+def _lock_state(lock_path: Path) -> str:
+    """``"free"``, ``"held"`` (a worker compiles) or ``"unusable"`` (no flock here, or no lock file)."""
+    try:
+        import fcntl
+    except ImportError:  # no flock (Windows): no worker
+        return "unusable"
     try:
         with open(lock_path, "a") as lock:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            return True
+            return "free"
     except BlockingIOError:
-        return False
+        return "held"
     except OSError:
-        return False
+        return "unusable"
 
 
 def compile_listed(kind: str, keys: list[str]) -> int:
     """The worker: compile ``keys`` of ``kind`` with their stored signatures into the cache; 0 if all went."""
+    import fcntl
     import importlib
 
     from numba import types
