@@ -14,12 +14,15 @@ of this script, so the ratios compare runs on the same machine under the same lo
   (``rpsdt_cosim.kernels.warmup``; its CPU and memory are the "child" columns, with the drop test's
   forked reference experiment);
 * ``cold_serial``: the same with ``RPSDT_COSIM_WARMUP=0``: every kernel compiled in the run's process;
+* ``plain``: this tree, warm, with the ``--plain KEY=VALUE`` overrides on top (e.g. the error budget off and
+  the hold coupling, to come closer to what an older tree computes);
 * ``against``: another checkout (``--against PATH``, e.g. ``git worktree add /tmp/old 003d360``), running
   *its own* copy of the scenario with its own package and FMUs. Its physics may differ from this tree's:
   the table shows its pseudosteps and lab time beside the wall time.
 
     python3 benchmarks/speed.py [--only droptest aar_12oclock] [--set run.stop_time_s=1.2] [--against PATH]
-                                [--variants kernels numpy cold cold_serial against] [--out FILE]
+                                [--variants kernels numpy cold cold_serial plain against]
+                                [--plain KEY=VALUE ...] [--out FILE]
 """
 
 from __future__ import annotations
@@ -111,7 +114,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="applied to every variant (e.g. run.stop_time_s=1.2)")
     parser.add_argument("--against", type=Path, default=None, help="another checkout (its own scenarios)")
     parser.add_argument("--variants", nargs="*", default=["kernels", "numpy", "cold", "against"],
-                        choices=["kernels", "numpy", "cold", "cold_serial", "against"])
+                        choices=["kernels", "numpy", "cold", "cold_serial", "plain", "against"])
+    parser.add_argument("--plain", action="append", default=[], metavar="KEY=VALUE",
+                        help="the plain variant's own overrides (this tree only)")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "speed.json")
     args = parser.parse_args(argv)
     rows: list[dict[str, Any]] = []
@@ -121,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
             for variant in args.variants:
                 if variant == "against" and args.against is None:
                     continue
+                overrides = args.overrides + (args.plain if variant == "plain" else [])
                 tree = args.against.resolve() if variant == "against" else ROOT
                 env: dict[str, str] = {}
                 if variant == "numpy":
@@ -129,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
                     env["NUMBA_CACHE_DIR"] = str(Path(tmp) / f"numba-cache-{scenario}-{variant}")
                 if variant == "cold_serial":  # every kernel compiled in the run's own process, one by one
                     env["RPSDT_COSIM_WARMUP"] = "0"
-                row[variant] = _run(tree, scenario, args.overrides, Path(tmp) / f"{scenario}-{variant}", env)
+                row[variant] = _run(tree, scenario, overrides, Path(tmp) / f"{scenario}-{variant}", env)
                 print(f"  {scenario} {variant}: {row[variant]['status']} in {row[variant]['run_wall_s']} s",
                       file=sys.stderr)
             for key, name in (("run_wall_s", "ratio_to_kernels"), ("process_cpu_s", "cpu_ratio_to_kernels")):
