@@ -354,20 +354,21 @@ def test_disk_full_mid_run(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, tran
 def test_interrupt_inside_the_mcap_writer_is_salvaged(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """An exception raised inside mcap mid-chunk (no signal handler to hold back) is salvaged."""
+    """An exception raised inside the MCAP writer mid-chunk (no signal handler to hold back) is salvaged."""
     path = tmp_path / "run.mcap"
     recorder = RunRecorder(path, {}, chunk_bytes=1024)
-    real_add = recorder._writer.add_message
+    real_write = recorder._file.write
     calls = 0
 
-    def add_message(*args: Any) -> None:
+    def write(data: bytes) -> int:
         nonlocal calls
         calls += 1
-        if calls == 100:  # as if Ctrl-C landed inside mcap, in the middle of a chunk
+        if calls == 10:  # as if Ctrl-C landed inside the writer, half of a chunk in the file
+            real_write(data[: len(data) // 2])
             raise KeyboardInterrupt
-        real_add(*args)
+        return real_write(data)
 
-    monkeypatch.setattr(recorder._writer, "add_message", add_message)
+    monkeypatch.setattr(recorder._file, "write", write)
     with pytest.raises(KeyboardInterrupt), recorder as rec:
         for i in range(1000):
             rec.write("/substructure/plate", i * NS_PER_TICK, plate(i))

@@ -1,11 +1,11 @@
 """File-level mechanics of the run log, for :mod:`rpsdt_cosim.recording.writer`.
 
 - :class:`LogFile`: the output file, unbuffered, so a chunk reaches the OS as soon as it is written.
-- :class:`McapWriter` and :func:`new_writer`: ``mcap.writer.Writer``, typed, that never closes a chunk
-  on its own; :func:`commit_chunk` hands it the pending messages as one chunk.
-- :func:`salvage`: the fallback when the mcap writer can no longer be trusted: cut the file back to
-  the last complete chunk and end it by hand (pending messages, a metadata record, footer).
-- :func:`signals_deferred`: hold back SIGINT/SIGTERM/SIGHUP while the mcap writer is mid-update;
+- :func:`new_writer`: the run log's own MCAP writer (:mod:`rpsdt_cosim.recording._mcapformat`);
+  :func:`commit_chunk` hands it the pending messages as one chunk.
+- :func:`salvage`: the fallback when the writer can no longer be trusted: cut the file back to the
+  last complete chunk and end it by hand (pending messages, a metadata record, footer).
+- :func:`signals_deferred`: hold back SIGINT/SIGTERM/SIGHUP while the writer is mid-update;
   :func:`install_signal_handlers` turns those signals into exceptions.
 - :func:`start_file`: create the file, header and run metadata record first, so they survive a kill.
 - :func:`check_folder`: refuse an output folder that cannot be created, written or has no room.
@@ -14,7 +14,6 @@
 from __future__ import annotations
 
 import contextlib
-import io
 import os
 import shutil
 import signal
@@ -23,38 +22,18 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType
-from typing import Any, Literal, Protocol, cast
+from typing import Any, Literal
 
-from mcap.data_stream import RecordBuilder
-from mcap.records import DataEnd, Footer, Metadata
 from mcap.well_known import MessageEncoding, SchemaEncoding
-from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
 from .. import __version__
 from ..errors import RecordingError
+from ._mcapformat import McapWriter, Pending, build_chunk, channel_record, schema_record, unindexed_end
+
+__all__ = ["Pending"]
 
 Clock = Literal["sim", "lab"]
-Pending = tuple[int, int, bytes, int]
-"""A message not yet in the file: (channel id, log time, data, sequence)."""
-
-MCAP_MAGIC = b"\x89MCAP0\r\n"
 SIGNALS = [getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)]
-
-
-class McapWriter(Protocol):
-    """The part of ``mcap.writer.Writer`` used here, typed (mcap leaves some of it unannotated)."""
-
-    def start(self, profile: str = "", library: str = "") -> None: ...
-    def register_schema(self, name: str, encoding: str, data: bytes) -> int: ...
-    def register_channel(
-        self, topic: str, message_encoding: str, schema_id: int, metadata: dict[str, str]
-    ) -> int: ...
-    def add_message(
-        self, channel_id: int, log_time: int, data: bytes, publish_time: int, sequence: int
-    ) -> None: ...
-    def add_metadata(self, name: str, data: dict[str, str]) -> None: ...
-    def flush(self) -> None: ...
-    def finish(self) -> None: ...
 
 
 def install_signal_handlers() -> Callable[[], None]:
@@ -87,7 +66,7 @@ def install_signal_handlers() -> Callable[[], None]:
 
 @contextlib.contextmanager
 def signals_deferred() -> Iterator[None]:
-    """Hold back Python's SIGINT/SIGTERM/SIGHUP handlers while the mcap writer is being updated.
+    """Hold back Python's SIGINT/SIGTERM/SIGHUP handlers while the MCAP writer is being updated.
 
     Their exceptions would otherwise land mid-chunk about a third of the time (a commit is that share
     of the writing time), leaving only the salvage path. A held-back signal is raised again on
@@ -136,7 +115,7 @@ def check_folder(path: Path, min_free_bytes: int) -> None:
 
 
 class LogFile:
-    """The output file as the mcap writer sees it: unbuffered, so a chunk is in the OS at once."""
+    """The output file as the MCAP writer sees it: unbuffered, so a chunk is in the OS at once."""
 
     def __init__(self, path: Path, fsync: bool) -> None:
         self._raw = open(path, "wb", buffering=0)  # noqa: SIM115 - closed by RunRecorder.close()
@@ -179,25 +158,22 @@ class Channel:
     message_encoding: str = MessageEncoding.JSON
 
 
-def compression_type(name: str) -> CompressionType:
-    """The mcap chunk compression for ``"zstd"``, ``"lz4"`` or (anything else) none."""
-    return {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4}.get(name, CompressionType.NONE)
+def compression_type(name: str) -> str:
+    """The chunk compression as the file names it: ``"zstd"``, ``"lz4"`` or (anything else) none."""
+    return name if name in ("zstd", "lz4") else ""
 
 
-def new_writer(stream: Any, compression: CompressionType) -> McapWriter:
-    """Start an mcap writer on ``stream`` (header written)."""
-    # The mcap writer never closes a chunk on its own (huge chunk_size): commit_chunk() decides.
-    writer = cast(McapWriter, Writer(stream, chunk_size=2**62, compression=compression))
-    writer.start(library=f"rpsdt-cosim/{__version__} {LIBRARY_IDENTIFIER}")
-    return writer
+def new_writer(file: LogFile, compression: str) -> McapWriter:
+    """Start the MCAP writer on ``file`` (magic and header written)."""
+    return McapWriter(file, compression, library=f"rpsdt-cosim/{__version__}")
 
 
 def start_file(
-    path: Path, fsync: bool, compression: CompressionType, metadata_name: str, metadata: Mapping[str, str]
+    path: Path, fsync: bool, compression: str, metadata_name: str, metadata: Mapping[str, str]
 ) -> tuple[LogFile, McapWriter, int]:
     """Create the file with its header and the metadata record ``metadata_name``, in the OS at once.
 
-    Returns the file, its mcap writer and the offset after the record (the first complete chunk end).
+    Returns the file, its MCAP writer and the offset after the record (the first complete chunk end).
     """
     try:
         file = LogFile(path, fsync)
@@ -208,20 +184,20 @@ def start_file(
     try:
         writer = new_writer(file, compression)
         writer.add_metadata(metadata_name, dict(metadata))
-        writer.flush()
+        file.flush()
         return file, writer, file.tell()
     except OSError as exc:
         file.close()
         raise RecordingError(f"cannot write the run log {path}: {exc.strerror}") from exc
 
 
-def register(writer: McapWriter, channel: Channel) -> None:
-    """Register the schema and channel of ``channel``, checking they get its id."""
-    schema_id = writer.register_schema(channel.schema_name, channel.schema_encoding, channel.schema_data)
+def _records(channel: Channel) -> tuple[bytes, bytes]:
+    """The Schema and Channel records of ``channel`` (its schema id is its channel id)."""
     metadata = {"clock": channel.clock, "every_n": str(channel.every_n)}
-    channel_id = writer.register_channel(channel.topic, channel.message_encoding, schema_id, metadata)
-    # The mcap writer numbers in registration order, as RunRecorder does; salvage relies on it.
-    assert channel_id == channel.id == schema_id, (channel_id, channel.id, schema_id)
+    return (
+        schema_record(channel.id, channel.schema_name, channel.schema_encoding, channel.schema_data),
+        channel_record(channel.id, channel.id, channel.topic, channel.message_encoding, metadata),
+    )
 
 
 def commit_chunk(
@@ -229,42 +205,31 @@ def commit_chunk(
 ) -> int:
     """Register ``new_channels``, write ``pending`` as one chunk; return the file offset after it."""
     for channel in new_channels:
-        register(writer, channel)
-    for channel_id, log_time, data, sequence in pending:
-        writer.add_message(channel_id, log_time, data, log_time, sequence)
-    writer.flush()
+        writer.register(*_records(channel))
+    writer.add_chunk(pending)
+    file.flush()
     return file.tell()
 
 
 def salvage(
     file: LogFile,
     good_offset: int,
-    compression: CompressionType,
+    compression: str,
     channels: Sequence[Channel],
     pending: Sequence[Pending],
     metadata_name: str,
     record: dict[str, str],
 ) -> None:
-    """End the file without the untrusted mcap writer, keeping ``pending`` and every complete chunk.
+    """End the file without the untrusted writer, keeping ``pending`` and every complete chunk.
 
     Cuts the file back to ``good_offset`` (the end of the last complete chunk), then writes the
     pending messages as one chunk, the metadata record ``metadata_name`` and a footer without summary.
     """
     file.truncate_to(good_offset)
-    # A throw-away writer on a memory buffer turns the pending messages into a chunk; its bytes
-    # after the header are position independent (message indexes are chunk-relative).
-    buffer = io.BytesIO()
-    scratch = new_writer(buffer, compression)
-    header_end = buffer.tell()
-    for channel in channels:
-        register(scratch, channel)  # repeats earlier records identically, as MCAP allows
-    for channel_id, log_time, data, sequence in pending:
-        scratch.add_message(channel_id, log_time, data, log_time, sequence)
-    scratch.flush()
-    tail = RecordBuilder()
-    Metadata(name=metadata_name, metadata=record).write(tail)
-    DataEnd(data_section_crc=0).write(tail)
-    Footer(summary_start=0, summary_offset_start=0, summary_crc=0).write(tail)
-    tail_bytes: bytes = tail.end()  # type: ignore[no-untyped-call]
-    file.write(buffer.getvalue()[header_end:] + tail_bytes + MCAP_MAGIC)
+    # The chunk repeats every schema and channel record (identically, as MCAP allows): the writer's
+    # own record of which ones reached the file is what cannot be trusted here.
+    chunk = b""
+    if pending:
+        chunk = build_chunk(b"".join(b"".join(_records(c)) for c in channels), pending, compression).data
+    file.write(chunk + unindexed_end(metadata_name, record))
     file.flush()

@@ -5,13 +5,9 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from mcap.data_stream import RecordBuilder
-from mcap.records import DataEnd, Footer, Metadata
-
-from rpsdt_cosim.recording._mcapfile import MCAP_MAGIC
+from rpsdt_cosim.recording._mcapformat import MAGIC, OP_DATA_END, unindexed_end
 from rpsdt_cosim.recording.writer import STATUS_METADATA
 
-_OP_DATA_END = 0x0F
 _RECORD_HEAD = 9  # opcode u8, length u64 (little-endian)
 
 
@@ -21,24 +17,20 @@ def end_unfinished_log(path: Path, status: str) -> bool:
     try:
         with open(path, "r+b") as f:
             data = f.read()
-            if not data.startswith(MCAP_MAGIC):
+            if not data.startswith(MAGIC):
                 return False
-            pos = good = len(MCAP_MAGIC)
+            pos = good = len(MAGIC)
             while pos + _RECORD_HEAD <= len(data):
                 op = data[pos]
                 end = pos + _RECORD_HEAD + int.from_bytes(data[pos + 1 : pos + _RECORD_HEAD], "little")
                 if end > len(data):
                     break
-                if op == _OP_DATA_END:
+                if op == OP_DATA_END:
                     return False  # closed by its writer after all
                 pos = good = end
-            tail = RecordBuilder()
-            Metadata(name=STATUS_METADATA, metadata={"status": status, "n_messages": "unknown"}).write(tail)
-            DataEnd(data_section_crc=0).write(tail)
-            Footer(summary_start=0, summary_offset_start=0, summary_crc=0).write(tail)
             f.seek(good)
             f.truncate()
-            f.write(tail.end() + MCAP_MAGIC)  # type: ignore[no-untyped-call]
+            f.write(unindexed_end(STATUS_METADATA, {"status": status, "n_messages": "unknown"}))
     except OSError as exc:
         print(f"rpsdt-cosim: warning: cannot end the log {path}: {exc.strerror or exc}", file=sys.stderr)
         return False

@@ -1,15 +1,16 @@
 """Write a run log as MCAP: JSON messages with JSON Schema, one channel per topic.
 
 The file must stay readable whatever ends the run, hence three rules. (1) ``write()`` only encodes
-and appends to a list, never touching the mcap writer, so a signal's exception inside ``write()``
+and appends to a list, never touching the MCAP writer, so a signal's exception inside ``write()``
 cannot leave that half-updated. (2) About every ``chunk_bytes`` (or ``flush_interval_s``) the list
-goes to the mcap writer as one chunk and straight to the OS (unbuffered file): ``kill -9`` loses at
+goes to the MCAP writer as one chunk and straight to the OS (unbuffered file): ``kill -9`` loses at
 most the chunk in progress. (3) If anything interrupts that commit or ``finish()`` (Ctrl-C, SIGTERM,
-a full disk), ``close()`` stops trusting the mcap writer, cuts the file back to the last complete
+a full disk), ``close()`` stops trusting the MCAP writer, cuts the file back to the last complete
 chunk and ends it itself: pending messages, status record, footer (an MCAP without summary).
 
-The file-level mechanics (unbuffered file, mcap writer, chunk commit, salvage, signal hold-back)
-live in :mod:`rpsdt_cosim.recording._mcapfile`; this module keeps the recorder and its checks.
+The file-level mechanics (unbuffered file, chunk commit, salvage, signal hold-back) live in
+:mod:`rpsdt_cosim.recording._mcapfile`, the MCAP records and the writer's summary in
+:mod:`rpsdt_cosim.recording._mcapformat`; this module keeps the recorder and its checks.
 """
 
 from __future__ import annotations
@@ -183,15 +184,15 @@ class RunRecorder:
         self._compression = _mcapfile.compression_type(compression)
         self._by_topic: dict[str, Channel] = {}
         self._declared: dict[str, tuple[str | None, Clock, int]] = {}  # schema from the first message
-        self._channels: list[Channel] = []  # in id order, so a fresh mcap writer gives the same ids
+        self._channels: list[Channel] = []  # in id order, their ids in the file
         self._lab_ids: set[int] = set()
         self._status_channel = self._new_channel(STATUS_TOPIC, "rpsdt.run.status", _STATUS_SCHEMA, "sim", 1)
-        self._n_registered = 0  # channels already handed to the mcap writer
+        self._n_registered = 0  # channels already handed to the MCAP writer
         self._pending: list[Pending] = []  # (channel id, log time, data, sequence)
         self._pending_bytes = 0
         self._n_committed = 0
         self._last_sim_time_ns = 0  # latest simulation log time; the status message goes there
-        self._dirty = False  # True while, or after a failure while, the mcap writer is mid-update
+        self._dirty = False  # True while, or after a failure while, the MCAP writer is mid-update
         self._closed = False
         self._status_queued = False
         # _good_offset: the end of the last complete chunk
@@ -398,7 +399,7 @@ class RunRecorder:
             self._commit()
 
     def _commit(self) -> None:
-        """Hand the pending messages to the mcap writer as one chunk, and the chunk to the file."""
+        """Hand the pending messages to the MCAP writer as one chunk, and the chunk to the file."""
         if self._dirty:
             raise RecordingError(
                 f"an earlier write to {self.path} failed or was interrupted; close the recorder, "
@@ -479,7 +480,7 @@ class RunRecorder:
         try:
             self._finish(status)
         except BaseException:
-            # Failed or interrupted inside the mcap writer: end the file without it, and let the
+            # Failed or interrupted inside the MCAP writer: end the file without it, and let the
             # original exception go on.
             self._salvage(status)
             raise
@@ -502,7 +503,7 @@ class RunRecorder:
         self._dirty = False
 
     def _salvage(self, status: str) -> None:
-        """End the file without the untrusted mcap writer, keeping every message recorded."""
+        """End the file without the untrusted MCAP writer, keeping every message recorded."""
         record = self._queue_status(status)
         try:
             _mcapfile.salvage(
