@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import struct
 import zlib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -29,9 +29,6 @@ MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_MESSAGE_INDEX = 1, 2, 3, 4, 5, 6, 7
 OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA, OP_METADATA_INDEX, OP_SUMMARY_OFFSET = 8, 11, 12, 13, 14
 OP_DATA_END = 15
-COMPRESSIONS = ("", "zstd", "lz4")
-"""Chunk compressions as the file names them ("" for none)."""
-
 MESSAGE_HEAD = 31
 """Bytes a Message record adds to its data: opcode, length, channel, sequence, log and publish time."""
 _message_head = struct.Struct("<BQHIQQ").pack  # opcode, length, channel id, sequence, log, publish time
@@ -85,12 +82,18 @@ def unindexed_end(metadata_name: str, metadata: Mapping[str, str]) -> bytes:
             + record(OP_FOOTER, struct.pack("<QQI", 0, 0, 0)) + MAGIC)
 
 
-def _compress(data: bytes, compression: str) -> bytes:
+def compressor(compression: str) -> Callable[[bytes], bytes]:
+    """The chunk compressor for ``"zstd"`` (level 3, the mcap writer's), ``"lz4"`` (frame) or ``""``.
+
+    A zstd compressor is kept per writer: ``zstandard.compress`` sets up a new context for every chunk.
+    """
     if compression == "zstd":
-        return zstandard.compress(data)
+        return zstandard.ZstdCompressor(level=3).compress
     if compression == "lz4":
-        return bytes(lz4.frame.compress(data))
-    return data
+        return lambda data: bytes(lz4.frame.compress(data))
+    if compression == "":
+        return bytes
+    raise ValueError(f"unknown MCAP chunk compression {compression!r}")
 
 
 @dataclass(frozen=True)
@@ -112,8 +115,10 @@ class BuiltChunk:
     """Channel id -> messages in the chunk, in order of each channel's first message."""
 
 
-def build_chunk(prefix: bytes, pending: Sequence[Pending], compression: str) -> BuiltChunk:
-    """Encode ``pending`` (not empty) after the records ``prefix`` (schemas, channels) as one chunk.
+def build_chunk(prefix: bytes, pending: Sequence[Pending], compression: str,
+                compress: Callable[[bytes], bytes] | None = None) -> BuiltChunk:
+    """Encode ``pending`` (not empty) after the records ``prefix`` (schemas, channels) as one chunk,
+    compressed by ``compress`` (default: a new :func:`compressor` for ``compression``).
 
     A Message Index entry is (log time, offset of the Message record in the uncompressed records),
     so the bytes are position independent: the chunk's place in the file enters only its index.
@@ -135,7 +140,7 @@ def build_chunk(prefix: bytes, pending: Sequence[Pending], compression: str) -> 
     records = b"".join(parts)
     times = [item[1] for item in pending]
     start, end = min(times), max(times)
-    compressed = _compress(records, compression)
+    compressed = (compress or compressor(compression))(records)
     chunk = record(OP_CHUNK, struct.pack("<QQQI", start, end, len(records), zlib.crc32(records))
                    + string(compression) + struct.pack("<Q", len(compressed)) + compressed)
     indexes = [chunk]
@@ -163,10 +168,9 @@ class McapWriter:
     """
 
     def __init__(self, stream: Writable, compression: str, library: str) -> None:
-        if compression not in COMPRESSIONS:
-            raise ValueError(f"unknown MCAP chunk compression {compression!r}")
         self._stream = stream
         self._compression = compression
+        self._compress = compressor(compression)
         self._offset = 0
         self._data_crc = 0  # CRC-32 of the data section so far, for the Data End record
         self._schemas: list[bytes] = []
@@ -206,7 +210,7 @@ class McapWriter:
         """Write ``pending`` as one chunk with its message indexes (nothing if it is empty)."""
         if not pending:
             return  # as mcap's writer: registered channels wait for a chunk with messages
-        chunk = build_chunk(self._unwritten, pending, self._compression)
+        chunk = build_chunk(self._unwritten, pending, self._compression, self._compress)
         start = self._offset
         self._write(chunk.data)
         self._unwritten = b""
