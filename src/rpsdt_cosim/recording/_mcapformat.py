@@ -183,11 +183,6 @@ class McapWriter:
         self._start_time = self._end_time = 0
         self._write(MAGIC + header_record(library))
 
-    @property
-    def offset(self) -> int:
-        """Bytes written so far: the end of the last complete record."""
-        return self._offset
-
     def _write(self, data: bytes) -> None:
         self._stream.write(data)
         self._offset += len(data)

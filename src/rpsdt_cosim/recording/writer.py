@@ -8,9 +8,8 @@ most the chunk in progress. (3) If anything interrupts that commit or ``finish()
 a full disk), ``close()`` stops trusting the MCAP writer, cuts the file back to the last complete
 chunk and ends it itself: pending messages, status record, footer (an MCAP without summary).
 
-The file-level mechanics (unbuffered file, chunk commit, salvage, signal hold-back) live in
-:mod:`rpsdt_cosim.recording._mcapfile`, the MCAP records and the writer's summary in
-:mod:`rpsdt_cosim.recording._mcapformat`; this module keeps the recorder and its checks.
+File mechanics (unbuffered file, chunk commit, salvage, signals) live in :mod:`._mcapfile`, the MCAP
+records and summary in :mod:`._mcapformat`; this module keeps the recorder and its checks.
 """
 
 from __future__ import annotations
@@ -184,7 +183,7 @@ class RunRecorder:
         self._compression = _mcapfile.compression_type(compression)
         self._by_topic: dict[str, Channel] = {}
         self._declared: dict[str, tuple[str | None, Clock, int]] = {}  # schema from the first message
-        self._channels: list[Channel] = []  # in id order, their ids in the file
+        self._channels: list[Channel] = []  # in id order: a channel's id is its place + 1
         self._lab_ids: set[int] = set()
         self._status_channel = self._new_channel(STATUS_TOPIC, "rpsdt.run.status", _STATUS_SCHEMA, "sim", 1)
         self._n_registered = 0  # channels already handed to the MCAP writer
