@@ -118,3 +118,29 @@ def test_proximity_and_proximity_path_use_the_closed_form_alike() -> None:
     # The gap is the plate's lowest corner over the base, minus the ball's diameter.
     corner = 0.1 * float(np.sum(np.abs(quat_to_matrix(tilt)[2, :2])))  # below the lower face's centre
     np.testing.assert_allclose(path.gap_m, heights - corner - 0.067, atol=1e-15)
+
+
+def test_the_fixed_rotation_query_is_the_batch_certificate_row_by_row() -> None:
+    """The master's one-pair query (rotations held fixed) certifies the same rows with the same distance."""
+    from rpsdt_cosim.geometry.box_distance import fixed_rotation_box_gap
+
+    rng = np.random.default_rng(23)
+    certified_rows = uncertified_rows = 0
+    for case in range(40):
+        angle = 0.0 if case < 10 else float(rng.uniform(0.0, 0.6))  # axis-aligned pairs first, as in the drop test
+        rot_a = quat_to_matrix(quat_from_axis_angle(rng.standard_normal(3), angle))
+        rot_b = quat_to_matrix(quat_from_axis_angle(rng.standard_normal(3), angle))
+        query = fixed_rotation_box_gap(rot_a, BASE_HALF, rot_b, PLATE_HALF)
+        pos_a = rng.normal(0.0, 0.05, (25, 3))
+        pos_b = pos_a + rng.normal(0.0, 0.12, (25, 3))
+        batch = separated_box_distance(np.repeat(_one(rot_a), 25, axis=0), pos_a, BASE_HALF,
+                                       np.repeat(_one(rot_b), 25, axis=0), pos_b, PLATE_HALF)
+        for i in range(25):
+            got = query(tuple(pos_a[i]), tuple(pos_b[i]))
+            assert (got is not None) == bool(batch.certified[i]), (case, i)
+            if got is not None:
+                assert got == pytest.approx(batch.distance_m[i], abs=1e-15)
+                certified_rows += 1
+            else:
+                uncertified_rows += 1
+    assert certified_rows > 200 and uncertified_rows > 100  # both branches exercised

@@ -14,6 +14,7 @@ carries its solver tolerance.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -84,3 +85,54 @@ def separated_box_distance(rot_a: Vector, pos_a: Vector, half_a: Vector, rot_b: 
     if not certified.all():
         distance[~certified], normal[~certified], point_a[~certified], point_b[~certified] = 0.0, 0.0, 0.0, 0.0
     return BoxGap(distance, normal, point_a, point_b, certified)
+
+
+def fixed_rotation_box_gap(rot_a: Vector, half_a: Vector, rot_b: Vector, half_b: Vector
+                           ) -> Callable[[Sequence[float], Sequence[float]], float | None]:
+    """:func:`separated_box_distance` for one pair of box centres, the rotations held fixed (the master's
+    translating bodies): the same certificate with everything that depends on the rotations computed
+    once, so a query is a few dozen float operations. Returns the distance, or None where uncertified."""
+    sides = [_fixed_faces(np.asarray(rot_a, dtype=float), np.asarray(half_a, dtype=float),
+                          np.asarray(rot_b, dtype=float), np.asarray(half_b, dtype=float), flip=False),
+             _fixed_faces(np.asarray(rot_b, dtype=float), np.asarray(half_b, dtype=float),
+                          np.asarray(rot_a, dtype=float), np.asarray(half_a, dtype=float), flip=True)]
+
+    def gap(centre_a: Sequence[float], centre_b: Sequence[float]) -> float | None:
+        for certify in sides:
+            h = certify(centre_a, centre_b)
+            if h is not None:
+                return h
+        return None
+
+    return gap
+
+
+def _fixed_faces(rot_f: Vector, half_f: Vector, rot_v: Vector, half_v: Vector, flip: bool
+                 ) -> Callable[[Sequence[float], Sequence[float]], float | None]:
+    """:func:`_over_faces` for one row with both rotations fixed; ``flip``: F is box B (called with A, B)."""
+    rel = rot_f.T @ rot_v
+    ext = np.abs(rel) @ half_v  # V's reach along each of F's axes
+    # V's lowest point over F's face (axis k, side s), from V's centre in F's frame: fixed by the rotations.
+    lowest = {(k, s): tuple(float(x) for x in rel @ (-s * np.sign(rel[k, :]) * half_v))
+              for k in range(3) for s in (1.0, -1.0)}
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = (tuple(float(x) for x in row) for row in rot_f)
+    hf = tuple(float(x) for x in half_f)
+    e0, e1, e2 = (float(x) for x in ext)
+
+    def certify(centre_a: Sequence[float], centre_b: Sequence[float]) -> float | None:
+        f, v = (centre_b, centre_a) if flip else (centre_a, centre_b)
+        dx, dy, dz = v[0] - f[0], v[1] - f[1], v[2] - f[2]
+        # V's centre in F's frame (rot_f^T d), then the height over the face toward V along each axis.
+        c = (r00 * dx + r10 * dy + r20 * dz, r01 * dx + r11 * dy + r21 * dz, r02 * dx + r12 * dy + r22 * dz)
+        heights = (abs(c[0]) - hf[0] - e0, abs(c[1]) - hf[1] - e1, abs(c[2]) - hf[2] - e2)
+        k = 0 if heights[0] >= heights[1] and heights[0] >= heights[2] else (1 if heights[1] >= heights[2] else 2)
+        h = heights[k]
+        if not h > 0.0:
+            return None
+        off = lowest[(k, 1.0 if c[k] >= 0.0 else -1.0)]
+        for j in range(3):
+            if j != k and abs(c[j] + off[j]) > hf[j]:
+                return None
+        return h
+
+    return certify

@@ -21,7 +21,7 @@ import fcl
 import numpy as np
 
 from rpsdt_cosim.errors import ScenarioError
-from rpsdt_cosim.geometry.box_distance import BoxGap, separated_box_distance
+from rpsdt_cosim.geometry.box_distance import BoxGap, fixed_rotation_box_gap, separated_box_distance
 from rpsdt_cosim.spatial import Pose, PoseBatch
 
 if TYPE_CHECKING:
@@ -338,8 +338,17 @@ class GapBetween:
         (ax, ay, az), (bx, by, bz) = (float(v) for v in off_a), (float(v) for v in off_b)
 
         at_a, at_b = np.empty(3), np.empty(3)  # refilled per call: python-fcl takes arrays only
+        # Two boxes: the face-vertex certificate first (exact to rounding, ~1/5 of an FCL query), FCL where
+        # it certifies nothing (an edge-edge closest pair, an overlap).
+        boxes = (fixed_rotation_box_gap(shape_a.rotation, a.box_half_m, shape_b.rotation, b.box_half_m)
+                 if a.box_half_m is not None and b.box_half_m is not None else None)
 
         def gap(origin_a: Point, origin_b: Point) -> float:
+            if boxes is not None:
+                certified = boxes((origin_a[0] + ax, origin_a[1] + ay, origin_a[2] + az),
+                                  (origin_b[0] + bx, origin_b[1] + by, origin_b[2] + bz))
+                if certified is not None:
+                    return certified - standoff
             at_a[0], at_a[1], at_a[2] = origin_a[0] + ax, origin_a[1] + ay, origin_a[2] + az
             at_b[0], at_b[1], at_b[2] = origin_b[0] + bx, origin_b[1] + by, origin_b[2] + bz
             obj_a.setTranslation(at_a)
