@@ -5,7 +5,8 @@ Case: ``scenarios/droptest_ideal_spring.toml`` (the droptest FMU, RK4, its inter
 before the first touch (about 0.168 s).
 
 Table 1, cost per communication step of ``h_s``, each the marginal cost between two stop times (0.04 s
-and 0.16 s), so FMU extraction and instantiation are left out on both sides:
+and 0.16 s), so FMU extraction and instantiation are left out on both sides, from the fastest of the
+repeats and from their medians:
 
 * ``fmpy.simulate_fmu``: the same FMU, start values and step, output every step (the baseline);
 * ``master``: the whole master loop (gap from FCL, phase, recording through the real MCAP recorder into
@@ -23,6 +24,7 @@ Prints both tables and writes ``benchmarks/results/master_overhead.json``.
 from __future__ import annotations
 
 import argparse
+import statistics
 import tempfile
 import time
 from collections.abc import Callable
@@ -80,19 +82,27 @@ def _fmpy_run(stop_s: float) -> tuple[float, int]:
     return time.perf_counter() - started, len(result) - 1
 
 
-def _best(run: Callable[[], tuple[float, int]], repeats: int) -> tuple[float, int]:
+def _walls(run: Callable[[], tuple[float, int]], repeats: int) -> tuple[list[float], int]:
     walls, steps = [], 0
     for _ in range(repeats):
         wall, steps = run()
         walls.append(wall)
+    return walls, steps
+
+
+def _best(run: Callable[[], tuple[float, int]], repeats: int) -> tuple[float, int]:
+    walls, steps = _walls(run, repeats)
     return min(walls), steps
 
 
 def _per_step(run: Callable[[float], tuple[float, int]], repeats: int) -> dict[str, float]:
-    """Marginal wall time per step between the short and the long stop time (setup cancels out)."""
-    short, n_short = _best(lambda: run(SHORT_S), repeats)
-    long, n_long = _best(lambda: run(LONG_S), repeats)
-    return {"per_step_us": 1e6 * (long - short) / (n_long - n_short), "wall_long_s": long, "steps_long": n_long}
+    """Marginal wall time per step between the short and the long stop time (setup cancels out): from the
+    fastest run of each stop time, and from the median ones."""
+    short, n_short = _walls(lambda: run(SHORT_S), repeats)
+    long, n_long = _walls(lambda: run(LONG_S), repeats)
+    return {"per_step_us": 1e6 * (min(long) - min(short)) / (n_long - n_short),
+            "median_per_step_us": 1e6 * (statistics.median(long) - statistics.median(short)) / (n_long - n_short),
+            "wall_long_s": min(long), "steps_long": n_long}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -110,10 +120,13 @@ def main(argv: list[str] | None = None) -> int:
     }
     base = overhead["fmpy.simulate_fmu"]["per_step_us"]
     print(f"Table 1: cost per communication step of h_s = {H_S * 1e6:g} us (droptest FMU, free phase)")
-    print(f"  {'case':<28} {'us/step':>9} {'x fmpy':>8}")
+    median_base = overhead["fmpy.simulate_fmu"]["median_per_step_us"]
+    print(f"  {'case':<28} {'us/step':>9} {'x fmpy':>8} {'median us':>10} {'x fmpy':>8}")
     for name, row in overhead.items():
         row["ratio_to_fmpy"] = row["per_step_us"] / base
-        print(f"  {name:<28} {row['per_step_us']:9.2f} {row['ratio_to_fmpy']:8.2f}")
+        row["median_ratio_to_fmpy"] = row["median_per_step_us"] / median_base
+        print(f"  {name:<28} {row['per_step_us']:9.2f} {row['ratio_to_fmpy']:8.2f} "
+              f"{row['median_per_step_us']:10.2f} {row['median_ratio_to_fmpy']:8.2f}")
 
     free: dict[str, dict[str, float]] = {}
     for label, stop in (("free phase 0-0.16 s", LONG_S), ("whole run 0-0.6 s", 0.6)):
