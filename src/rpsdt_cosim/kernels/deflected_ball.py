@@ -150,13 +150,15 @@ def ball_plate_rows(q_link: np.ndarray, w0: np.ndarray, jacobian: np.ndarray, R_
     wrench = np.zeros((m, 6))
     pen = np.empty(m)
     # Contiguous copies by loops, not slices: numba compiles views and slice expressions into far more code.
-    R_base, p_base = _rotation(frames, 0), _column(frames, 0, 3)
-    R_tool, p_tool = _rotation(frames, 1), _column(frames, 1, 3)
-    R_shape, p_shape = _rotation(frames, 2), _column(frames, 2, 3)
-    offset = _row(frames, 3, 3)
-    rot_a, pos_a, half_a, half_b = _rotation(ball, 0), _column(ball, 0, 3), _row(ball, 1, 0), _row(ball, 2, 0)
+    # The indices as int64, not literals: numba compiles a helper once per literal value it is called with.
+    i0, i1, i2, i3 = np.int64(0), np.int64(1), np.int64(2), np.int64(3)
+    R_base, p_base = _rotation(frames, i0), _column(frames, i0, i3)
+    R_tool, p_tool = _rotation(frames, i1), _column(frames, i1, i3)
+    R_shape, p_shape = _rotation(frames, i2), _column(frames, i2, i3)
+    offset = _row(frames, i3, i3)
+    rot_a, pos_a, half_a, half_b = _rotation(ball, i0), _column(ball, i0, i3), _row(ball, i1, i0), _row(ball, i2, i0)
     standoff, lever0 = ball[3, 0, 0], ball[3, 0, 1]
-    centre = _row(ball, 3, 1)
+    centre = _row(ball, i3, i1)
     w = w0.copy()
     q = np.empty(n)
     R_tcp_row = np.empty((3, 3))
