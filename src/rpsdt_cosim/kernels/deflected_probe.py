@@ -24,13 +24,12 @@ products of the placements, the Jacobian and the wrench transforms): poses agree
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from rpsdt_cosim.kernels._jit import njit
 from rpsdt_cosim.kernels.contact_forms import cylinder_sphere_one, sphere_cylinder_one, sphere_sphere_one
 from rpsdt_cosim.kernels.deflected_ball import _fk_row
+from rpsdt_cosim.kernels.friction import spring_on_cone
 from rpsdt_cosim.kernels.overlap import cylinder_apart_one, dot3, sphere_convex_one
 
 #: Element kinds, as ``geometry.batch`` numbers them.
@@ -223,12 +222,8 @@ def _row_contact(R: np.ndarray, t: np.ndarray, hit: np.ndarray, best: np.ndarray
         sx = R[0, 0] * px + R[0, 1] * py + R[0, 2] * pz + t[0] - ax
         sy = R[1, 0] * px + R[1, 1] * py + R[1, 2] * pz + t[1] - ay
         sz = R[2, 0] * px + R[2, 1] * py + R[2, 2] * pz + t[2] - az
-        sn = sx * nx + sy * ny + sz * nz
-        gx, gy, gz = -k_t * (sx - sn * nx), -k_t * (sy - sn * ny), -k_t * (sz - sn * nz)
-        magnitude = math.sqrt(gx * gx + gy * gy + gz * gz)
-        if not magnitude <= limit:  # slip: re-anchor with the spring on the friction cone
-            sc = limit / magnitude
-            gx, gy, gz = gx * sc, gy * sc, gz * sc
+        gx, gy, gz, slipped = spring_on_cone(sx, sy, sz, nx, ny, nz, k_t, limit)
+        if slipped:  # re-anchor with the spring on the friction cone
             ax, ay, az, px, py, pz = cx + gx / k_t, cy + gy / k_t, cz + gz / k_t, qx, qy, qz
         prev[p, 0], prev[p, 1], prev[p, 2], prev[p, 3], prev[p, 4], prev[p, 5] = ax, ay, az, px, py, pz
         prev_valid[p] = True

@@ -10,6 +10,20 @@ from rpsdt_cosim.kernels._jit import njit
 
 
 @njit
+def spring_on_cone(sx: float, sy: float, sz: float, nx: float, ny: float, nz: float, k_t: float,
+                   limit: float) -> tuple[float, float, float, bool]:
+    """The tangential spring's force on the probe for the anchor stretch ``s`` across the normal ``n``, and
+    whether it slipped: then it is capped on the friction cone (``|g| = limit``), and the caller re-anchors."""
+    sn = sx * nx + sy * ny + sz * nz
+    gx, gy, gz = -k_t * (sx - sn * nx), -k_t * (sy - sn * ny), -k_t * (sz - sn * nz)
+    magnitude = math.sqrt(gx * gx + gy * gy + gz * gz)
+    if magnitude <= limit:
+        return gx, gy, gz, False
+    s = limit / magnitude
+    return gx * s, gy * s, gz * s, True
+
+
+@njit
 def stick_slip(row: np.ndarray, which: np.ndarray, rot: np.ndarray, trans: np.ndarray, normal: np.ndarray,
                point: np.ndarray, point_p: np.ndarray, limit: np.ndarray, k_t: float, start: np.ndarray,
                start_valid: np.ndarray, advance: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
@@ -49,13 +63,8 @@ def stick_slip(row: np.ndarray, which: np.ndarray, rot: np.ndarray, trans: np.nd
         sx = r[0] * px + r[1] * py + r[2] * pz + trans[c, 0] - ax
         sy = r[3] * px + r[4] * py + r[5] * pz + trans[c, 1] - ay
         sz = r[6] * px + r[7] * py + r[8] * pz + trans[c, 2] - az
-        nx, ny, nz = normal[c, 0], normal[c, 1], normal[c, 2]
-        sn = sx * nx + sy * ny + sz * nz
-        gx, gy, gz = -k_t * (sx - sn * nx), -k_t * (sy - sn * ny), -k_t * (sz - sn * nz)
-        magnitude = math.sqrt(gx * gx + gy * gy + gz * gz)
-        if not magnitude <= limit[c]:  # slip: re-anchor with the spring on the friction cone
-            s = limit[c] / magnitude
-            gx, gy, gz = gx * s, gy * s, gz * s
+        gx, gy, gz, slipped = spring_on_cone(sx, sy, sz, normal[c, 0], normal[c, 1], normal[c, 2], k_t, limit[c])
+        if slipped:  # re-anchor with the spring on the friction cone
             ax, ay, az, px, py, pz = cx + gx / k_t, cy + gy / k_t, cz + gz / k_t, qx, qy, qz
         new[w, 0], new[w, 1], new[w, 2], new[w, 3], new[w, 4], new[w, 5] = ax, ay, az, px, py, pz
         new_valid[w] = True
