@@ -344,13 +344,14 @@ class GapBetween:
                  if a.box_half_m is not None and b.box_half_m is not None else None)
 
         def gap(origin_a: Point, origin_b: Point) -> float:
+            centre_a = (origin_a[0] + ax, origin_a[1] + ay, origin_a[2] + az)
+            centre_b = (origin_b[0] + bx, origin_b[1] + by, origin_b[2] + bz)
             if boxes is not None:
-                certified = boxes((origin_a[0] + ax, origin_a[1] + ay, origin_a[2] + az),
-                                  (origin_b[0] + bx, origin_b[1] + by, origin_b[2] + bz))
+                certified = boxes(centre_a, centre_b)
                 if certified is not None:
                     return certified - standoff
-            at_a[0], at_a[1], at_a[2] = origin_a[0] + ax, origin_a[1] + ay, origin_a[2] + az
-            at_b[0], at_b[1], at_b[2] = origin_b[0] + bx, origin_b[1] + by, origin_b[2] + bz
+            at_a[0], at_a[1], at_a[2] = centre_a
+            at_b[0], at_b[1], at_b[2] = centre_b
             obj_a.setTranslation(at_a)
             obj_b.setTranslation(at_b)
             result.min_distance = no_distance  # python-fcl only overwrites a result holding a larger one
