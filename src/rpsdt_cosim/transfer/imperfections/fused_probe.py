@@ -110,13 +110,8 @@ def _constants(imp: LabImperfections, contact: ProbeDrogueContact) -> tuple[Any,
 
 def _anchors(contact: ProbeDrogueContact) -> tuple[Vector, Vector]:
     """The friction memory as arrays by body pair: (P, 6) drogue point, probe point; (P,) set or not."""
-    names = contact.batch_geometry().pair_names
-    index = {name: i for i, name in enumerate(names)}
-    anchors, valid = np.zeros((len(names), 6)), np.zeros(len(names), dtype=bool)
-    for a in contact.state().anchors:
-        anchors[index[a.body_pair]] = (*a.drogue_point_m, *a.probe_point_m)
-        valid[index[a.body_pair]] = True
-    return anchors, valid
+    return contact.anchor_arrays((a.body_pair, (*a.drogue_point_m, *a.probe_point_m))
+                                 for a in contact.state().anchors)
 
 
 def _new_state(contact: ProbeDrogueContact, anchors: Vector, valid: Vector, n_contact: int, lab_dt_s: float,

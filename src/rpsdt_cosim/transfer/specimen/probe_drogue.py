@@ -38,6 +38,7 @@ fcl's own EPA answer on the panels (:meth:`ProbeDrogueContact.fcl_contacts`) dif
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -352,16 +353,22 @@ class ProbeDrogueContact:
                                            self._latched(R[-1], t[-1]))
         return wrench, penetration
 
+    def anchor_arrays(self, anchors: Iterable[tuple[tuple[str, str], Sequence[float]]]) -> tuple[Vector, Vector]:
+        """Friction anchors given by body pair, as the kernels take them in the pairs' order: (P, 6) drogue
+        point and probe point, (P,) whether the pair has one."""
+        index = {name: i for i, name in enumerate(self.batch_geometry().pair_names)}
+        out, valid = np.zeros((len(index), 6)), np.zeros(len(index), dtype=bool)
+        for name, six in anchors:
+            out[index[name]], valid[index[name]] = six, True
+        return out, valid
+
     def _stick_slip(self, row: Vector, which: Vector, Rc: Vector, tc: Vector, normal: Vector, point: Vector,
                     point_p: Vector, limit: Vector, k_t: float, start: dict[tuple[str, str], _Anchor], advance: bool,
                     m: int) -> tuple[Vector, dict[tuple[str, str], _Anchor]]:
         """The reference's stick/slip loop as :func:`rpsdt_cosim.kernels.friction.stick_slip`: the friction
         rows (n, 3) and the anchors after the motion (empty unless its last row is in contact)."""
         names = self.batch_geometry().pair_names
-        index = {name: i for i, name in enumerate(names)}
-        anchors, valid = np.zeros((len(names), 6)), np.zeros(len(names), dtype=bool)
-        for name, a in start.items():
-            anchors[index[name]], valid[index[name]] = a, True
+        anchors, valid = self.anchor_arrays(start.items())
         friction, new, new_valid, last = stick_slip(
             row.astype(np.int64), which.astype(np.int64), np.ascontiguousarray(Rc.reshape(-1, 9)),
             np.ascontiguousarray(tc), np.ascontiguousarray(normal), np.ascontiguousarray(point),
