@@ -43,13 +43,21 @@ def applies(imp: LabImperfections, specimen: object, fixed: dict[str, Pose]) -> 
     return a.box_half_m is not None and b.box_half_m is not None and a.load_point_m is not None
 
 
-def _frames(r: _Robot, specimen: NormalContactSpecimen) -> Vector:
+def robot_arrays(r: _Robot, shape_pose: Pose | None) -> tuple[Vector, ...]:
+    """What of one robot no motion changes, as the deflection kernels take it: joint stiffness (inf where
+    rigid), axis signs, the true chain's four arrays, and the frames (4, 4, 4): true base, tool error, the
+    carried specimen's collision shape (zeros if none given), and the lab offset in ``[3, 3, :3]``."""
+    chain = r.true_model._chain_arrays
+    assert chain is not None  # the fused paths' applies() said so
+    stiffness = (np.asarray(r.stiffness, dtype=float) if r.stiffness is not None
+                 else np.full(r.true_model.n_joints, np.inf))
     frames = np.zeros((4, 4, 4))
     frames[0] = _homogeneous(r.base_true)
     frames[1] = _homogeneous(r.tool_error)
-    frames[2] = _homogeneous(specimen.part_b._shape_pose)
+    if shape_pose is not None:
+        frames[2] = _homogeneous(shape_pose)
     frames[3, 3, :3] = r.offset_lab
-    return frames
+    return (stiffness, r.true_model._axis_signs.astype(float), chain[0], chain[1], chain[2], chain[3], frames)
 
 
 def _ball(specimen: NormalContactSpecimen, pose_a: Pose) -> Vector:
@@ -72,13 +80,7 @@ def _constants(imp: LabImperfections, specimen: NormalContactSpecimen, pose_a: P
     cached = imp.fused_cache
     if cached is not None and cached[0] is specimen and cached[1] is pose_a:
         return cast(_Constants, cached[2])
-    r = imp.robots[0]
-    chain = r.true_model._chain_arrays
-    assert chain is not None  # applies() said so
-    stiffness = (np.asarray(r.stiffness, dtype=float) if r.stiffness is not None
-                 else np.full(r.true_model.n_joints, np.inf))
-    consts: _Constants = (stiffness, r.true_model._axis_signs.astype(float), chain[0], chain[1], chain[2], chain[3],
-                          _frames(r, specimen), _ball(specimen, pose_a))
+    consts = cast(_Constants, (*robot_arrays(imp.robots[0], specimen.part_b._shape_pose), _ball(specimen, pose_a)))
     imp.fused_cache = (specimen, pose_a, consts)
     return consts
 

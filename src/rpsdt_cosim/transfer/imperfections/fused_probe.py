@@ -19,7 +19,7 @@ from rpsdt_cosim import kernels
 from rpsdt_cosim.geometry.batch import BatchOverlaps
 from rpsdt_cosim.kernels.deflected_probe import probe_drogue_rows
 from rpsdt_cosim.spatial import Pose, PoseBatch
-from rpsdt_cosim.transfer.imperfections.fused_ball import _homogeneous
+from rpsdt_cosim.transfer.imperfections.fused_ball import robot_arrays
 from rpsdt_cosim.transfer.imperfections.lab_model import LabImperfections, _Robot
 from rpsdt_cosim.transfer.specimen.lab_specimen import ContactPath
 from rpsdt_cosim.transfer.specimen.laws import ProbeDrogueSpecimen
@@ -46,18 +46,6 @@ def applies(imp: LabImperfections, specimen: object) -> bool:
         return False
     robots = _carriers(imp)
     return robots is not None and all(r.true_model._chain_arrays is not None for r in robots)
-
-
-def _robot(r: _Robot) -> Arrays:
-    """What of one robot no motion changes: stiffness, the true chain, the frames (``fused_ball._frames``)."""
-    chain = r.true_model._chain_arrays
-    assert chain is not None  # applies() said so
-    stiffness = (np.asarray(r.stiffness, dtype=float) if r.stiffness is not None
-                 else np.full(r.true_model.n_joints, np.inf))
-    frames = np.zeros((4, 4, 4))
-    frames[0], frames[1] = _homogeneous(r.base_true), _homogeneous(r.tool_error)
-    frames[3, 3, :3] = r.offset_lab
-    return (stiffness, r.true_model._axis_signs.astype(float), chain[0], chain[1], chain[2], chain[3], frames)
 
 
 def _hull(centres: Vector, radii: Vector) -> Vector:
@@ -103,7 +91,8 @@ def _constants(imp: LabImperfections, contact: ProbeDrogueContact) -> tuple[Any,
     robots = _carriers(imp)
     assert robots is not None
     batch = contact.batch_geometry()
-    consts = (_robot(robots[0]), _robot(robots[1]), *_geometry(batch), len(batch.part_b.bodies), _law(contact))
+    consts = (robot_arrays(robots[0], None), robot_arrays(robots[1], None), *_geometry(batch),
+              len(batch.part_b.bodies), _law(contact))
     imp.fused_probe_cache = (contact, consts)
     return consts
 
