@@ -20,12 +20,14 @@ import math
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from rpsdt_cosim.errors import RpsdtError, ScenarioError
-from rpsdt_cosim.master.history import RunHistory
+
+if TYPE_CHECKING:  # the CLI imports this module to build its parser: no master stack for that
+    from rpsdt_cosim.master.history import RunHistory
 
 WINDOW_S = 0.25
 DOCKED_MIN_S = 0.5

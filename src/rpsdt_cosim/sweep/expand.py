@@ -28,7 +28,6 @@ from dataclasses import dataclass
 from typing import Any, overload
 
 from rpsdt_cosim.errors import ScenarioError
-from rpsdt_cosim.runner import load_checked
 from rpsdt_cosim.scenario import Scenario, load_scenario
 from rpsdt_cosim.scenario.load import read_toml
 from rpsdt_cosim.sweep.plan import DesignPoints, clean
@@ -164,6 +163,8 @@ def checked_indices(n_cases: int, limit: int = CHECK_ALL) -> list[int]:
 def check_cases(spec: SweepSpec, cases: Sequence[Case]) -> list[Scenario]:
     """``load_scenario`` on every case before anything runs (on :func:`checked_indices` of a large sweep);
     the error names the case and its parameters."""
+    from rpsdt_cosim.runner import load_checked  # here: the CLI imports this package to build its parser
+
     scenarios = []
     for n, k in enumerate(checked_indices(len(cases))):
         case = cases[k]

@@ -36,6 +36,7 @@ from rpsdt_cosim.spatial import Pose, PoseBatch, Wrench
 from rpsdt_cosim.transfer.controller import ControllerConfig, MotionResult, RsiControllerEmulator
 from rpsdt_cosim.transfer.emulated_monitors import _BatchMonitor, _MotionMonitor
 from rpsdt_cosim.transfer.imperfections import IDEAL, SOURCES, ErrorBudget, JointLoadLog, LabImperfections, Payload
+from rpsdt_cosim.transfer.motion_tail import TailConstants
 from rpsdt_cosim.transfer.protocol import DaqReading, TrialDemand
 from rpsdt_cosim.transfer.robot import CartesianP2P, JointMotionPlan, RobotModel, plan_joint_motion
 from rpsdt_cosim.transfer.sensor import FtSensor
@@ -127,6 +128,7 @@ class EmulatedTransfer:
         # Squared magnitude limits, a relative 1e-9 inside: what _clearly_within_limits lets pass unchecked.
         self._clear_force2 = (lim.max_force_n * (1.0 - 1e-9)) ** 2
         self._clear_torque2 = (lim.max_torque_nm * (1.0 - 1e-9)) ** 2
+        self._tail_constants: TailConstants | None = None  # transfer.motion_tail's, built on the first motion
 
     # -- poses ------------------------------------------------------------------------------------------
     def _specimen_poses(self, q: np.ndarray) -> tuple[Pose, Pose]:

@@ -11,9 +11,12 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from rpsdt_cosim import kernels
 from rpsdt_cosim.spatial import Pose, PoseBatch, Wrench, cross_rows
+from rpsdt_cosim.transfer import motion_tail
 from rpsdt_cosim.transfer.imperfections import fused_ball, fused_probe
 from rpsdt_cosim.transfer.imperfections.deflection import CausalSecant
+from rpsdt_cosim.transfer.motion_tail import SensedMotion
 from rpsdt_cosim.transfer.specimen.lab_specimen import ContactPath, ContactSample, NormalContactSpecimen
 from rpsdt_cosim.transfer.specimen.laws import ProbeDrogueSpecimen
 
@@ -129,9 +132,9 @@ class _BatchMonitor:
         o = self.o
         specimen_state, sensor_state, imp_state = o.specimen.state(), o.sensor.state(), o._imp.state()
         wrench_before = o._last_wrench_b
-        poses, contact, samples = self._load(q_meas, first_cycle)
-        self.tau = o._imp.joint_torques(contact.wrench_b, o._rel_target)
-        stop = self._check(first_cycle, samples, self.tau)
+        poses, contact, sensed = self._load(q_meas, first_cycle)
+        self.tau = sensed.tau
+        stop = self._check(first_cycle, sensed)
         if stop is not None:
             # The cycles after the stop never happened: the specimen's memory and the noise stream go back
             # and run again exactly to the stopping cycle.
@@ -139,26 +142,29 @@ class _BatchMonitor:
             o.sensor.restore(sensor_state)
             o._imp.restore(imp_state)
             o._last_wrench_b = wrench_before
-            poses, contact, samples = self._load(q_meas[: stop + 1], first_cycle)
+            poses, contact, sensed = self._load(q_meas[: stop + 1], first_cycle)
             self.tau = self.tau[: stop + 1]
         o._last_wrench_b = np.array(contact.wrench_b[-1], dtype=float)
         self.last_sample = contact.sample(len(contact.penetration_m) - 1)
         self.last_poses = (poses[0][len(poses[0]) - 1], poses[1][len(poses[1]) - 1])
-        self.settle = samples[self.motion_cycles * o._samples_per_cycle :]
+        self.settle = sensed.samples[self.motion_cycles * o._samples_per_cycle :]
         return stop
 
     def settle_array(self) -> np.ndarray:
         return self.settle
 
     def _load(self, q_meas: np.ndarray,
-              first_cycle: int) -> tuple[tuple[PoseBatch, PoseBatch], ContactPath, np.ndarray]:
-        """Every cycle's specimen poses, the specimen loaded at them in order, and the sensor's samples."""
+              first_cycle: int) -> tuple[tuple[PoseBatch, PoseBatch], ContactPath, SensedMotion]:
+        """Every cycle's specimen poses, the specimen loaded at them in order, and what the lab senses of
+        it: the sensor's samples, those the SSLC must test one by one, the joint loads."""
         o = self.o
         if o._imp_poses:
             poses_a, poses_b, contact = self._load_deflected(q_meas)
         else:
             poses_a, poses_b = o._specimen_pose_batches(q_meas)
             contact = self._evaluate(poses_a, poses_b)
+        if kernels.enabled() and motion_tail.applies(o):  # the rest in one compiled call
+            return (poses_a, poses_b), contact, motion_tail.sensed_motion(o, contact.wrench_b, poses_b, first_cycle)
         # wrench_b.expressed_in(pose_sensor_b) for every row.
         R, t = o._pose_sensor_b.rotation, o._pose_sensor_b.position_m
         force = contact.wrench_b[:, :3] @ R.T
@@ -167,7 +173,10 @@ class _BatchMonitor:
         if o._imp_sensor:
             t_rows = o._t0_lab + (first_cycle + np.arange(true.shape[0])) * o.cfg.cycle_s
             true = o._imp.sensor_input(true, poses_b, t_rows)
-        return (poses_a, poses_b), contact, o.sensor.sample_path(true, o._samples_per_cycle)
+        samples = o.sensor.sample_path(true, o._samples_per_cycle)
+        tau = o._imp.joint_torques(contact.wrench_b, o._rel_target)
+        suspect = np.flatnonzero(~o._clearly_within_limits(samples))
+        return (poses_a, poses_b), contact, SensedMotion(samples, tau, suspect, o._loads.stop_row(tau))
 
     def _load_deflected(self, q_meas: np.ndarray) -> tuple[PoseBatch, PoseBatch, ContactPath]:
         """Poses deflected by the previous cycle's wrench: passes over the motion until the wrenches that
@@ -268,7 +277,7 @@ class _BatchMonitor:
                                   np.array([r.penetration_m for r in rows]))
         return contact
 
-    def _check(self, first_cycle: int, samples: np.ndarray, tau: np.ndarray) -> int | None:
+    def _check(self, first_cycle: int, sensed: SensedMotion) -> int | None:
         """Every sample through the SSLC in order; the row of the cycle it stopped in, or None.
 
         A vectorised test clears the samples that are within every limit by a relative 1e-9 (far beyond
@@ -277,8 +286,7 @@ class _BatchMonitor:
         o = self.o
         spc, h = o._samples_per_cycle, o.cfg.cycle_s
         period = 1.0 / o.sensor.params.sample_rate_hz
-        suspect = np.flatnonzero(~o._clearly_within_limits(samples))
-        over = o._loads.stop_row(tau)
+        samples, tau, suspect, over = sensed.samples, sensed.tau, sensed.suspect, sensed.over
         if over is not None:  # samples after the cycle a joint went over its limit are never taken
             suspect = suspect[suspect // spc <= over[0]]
         motion_end_row = self.motion_cycles - 1

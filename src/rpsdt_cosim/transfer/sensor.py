@@ -139,6 +139,19 @@ class FtSensor:
         raw += noise
         return self._digitise(raw)
 
+    def stream_inputs(self, n_samples: int) -> tuple[Vector, Vector]:
+        """The next ``n_samples`` standard normal draws (n, 6) of the noise stream and the channels' bias,
+        std, full scale, count and tare offset (5, 6): what :func:`.kernels.sensor.digitised_stream` takes.
+        The caller books the samples with :meth:`count_samples` (as :meth:`sample_path` does)."""
+        if n_samples < 1:
+            raise TransferError(f"the sensor needs n_samples >= 1, got {n_samples}")
+        noise = self._rng.standard_normal((n_samples, 6))
+        return noise, np.stack((self._bias, self._std, self._range, self._lsb, self._offset))
+
+    def count_samples(self, n: int, n_saturated: int, last_saturated: bool) -> None:
+        """Book ``n`` samples taken outside :meth:`sample_path`, ``n_saturated`` of them at full scale."""
+        self._count(n, n_saturated, last_saturated)
+
     def sample_window(self, true_wrench_sensor: Wrench, n_samples: int) -> list[Wrench]:
         """:meth:`sample_block` as a list of wrenches."""
         return [Wrench.from_array(row) for row in self.sample_block(true_wrench_sensor, n_samples)]

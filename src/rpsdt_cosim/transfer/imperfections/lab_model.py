@@ -16,7 +16,7 @@ from typing import Any, Protocol
 import numpy as np
 import pinocchio as pin
 
-from rpsdt_cosim.spatial import Pose, PoseBatch
+from rpsdt_cosim.spatial import Pose, PoseBatch, cross3, cross_rows
 from rpsdt_cosim.transfer.imperfections.budget import ErrorBudget
 from rpsdt_cosim.transfer.imperfections.calibration import perturbed_robot, small_pose
 from rpsdt_cosim.transfer.imperfections.ft import FtErrors
@@ -140,7 +140,7 @@ class LabImperfections:
         if r.station.carries == "a":  # the reaction, moved from B's origin to A's (rel = T_A_B)
             Rr, t = rel_a_b.rotation, rel_a_b.position_m
             f = W[:, :3] @ Rr.T
-            m = W[:, 3:] @ Rr.T + np.cross(t, f)
+            m = W[:, 3:] @ Rr.T + cross_rows(t, f)
             W = -np.hstack((f, m))
         R = r.R_base_tcp
         return np.hstack((W[:, :3] @ R.T, W[:, 3:] @ R.T))
@@ -194,7 +194,7 @@ class LabImperfections:
         for r in self.robots:
             ext = self.external_wrench_rows(r, W, rel_a_b)
             if r.payload_tcp is not None:
-                ext = ext + _weight_at_tcp(r)
+                ext = ext + weight_at_tcp(r)
             out.append(r.gravity_nm[None, :] - ext @ r.jacobian)
         return np.hstack(out) if out else np.zeros((W.shape[0], 0))
 
@@ -222,10 +222,10 @@ class LabImperfections:
                 r.backlash.restore(link)
 
 
-def _weight_at_tcp(r: _Robot) -> Vector:
+def weight_at_tcp(r: _Robot) -> Vector:
     """The payload's weight as a wrench at the TCP (1, 6), base axes (payload CG given in the TCP frame)."""
     assert r.payload_tcp is not None
     g_base = r.station.base_lab.rotation.T @ GRAVITY_LAB
     f = r.payload_tcp.mass_kg * g_base
     arm = r.R_base_tcp @ np.asarray(r.payload_tcp.cg_sensor_m, dtype=float)
-    return np.hstack((f, np.cross(arm, f)))[None, :]
+    return np.hstack((f, cross3(arm, f)))[None, :]

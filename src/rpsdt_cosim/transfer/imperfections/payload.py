@@ -32,9 +32,16 @@ class Payload:
     def wrench_rows(self, R_lab_sensor: Vector) -> Vector:
         """The weight's wrench (m, 6) [f; m] in the sensor frame about its origin, per rotation (m, 3, 3)."""
         R = np.asarray(R_lab_sensor, dtype=float).reshape(-1, 3, 3)
-        f = self.mass_kg * np.einsum("kji,j->ki", R, GRAVITY_LAB)  # R^T g per row
-        m = np.cross(np.asarray(self.cg_sensor_m, dtype=float), f)
-        return np.hstack((f, m))
+        out = np.empty((R.shape[0], 6))
+        g, c = GRAVITY_LAB, self.cg_sensor_m
+        # R^T g per row and c x f, written out: einsum's and np.cross's set-up cost more than their
+        # arithmetic on a motion's few hundred rows (the same products and sums, so the same bits).
+        f = out[:, :3]
+        np.multiply(self.mass_kg, R[:, 0, :] * g[0] + R[:, 1, :] * g[1] + R[:, 2, :] * g[2], out=f)
+        out[:, 3] = c[1] * f[:, 2] - c[2] * f[:, 1]
+        out[:, 4] = c[2] * f[:, 0] - c[0] * f[:, 2]
+        out[:, 5] = c[0] * f[:, 1] - c[1] * f[:, 0]
+        return out
 
     def change_since_tare(self, R_lab_sensor: Vector, R_tare: Vector) -> Vector:
         """What the tared sensor reads of the weight (m, 6): now minus at the tare."""
