@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from rpsdt_cosim.errors import KinematicsError
+from rpsdt_cosim.kernels.path import planned_joints
 from rpsdt_cosim.spatial import Pose
 from rpsdt_cosim.transfer.robot import kinematics_batch
 from rpsdt_cosim.transfer.robot.kinematics import RobotModel
@@ -138,6 +139,10 @@ def plan_joint_motion(
     n_cycles = max(1, math.ceil(path.t_exc_s / cycle_s - _CYCLE_COUNT_SLACK))
     times_s, profile = _timing(n_cycles, cycle_s, path.t_exc_s, path.orientation_profile)
     q0 = np.asarray(q_start, dtype=float)
+    if not per_cycle_ik:
+        compiled = _plan_compiled(robot, path, times_s, profile, q0, cycle_s, speed_fraction)
+        if compiled is not None:
+            return compiled
     q_ref = None if per_cycle_ik else _invert_batch(robot, path, profile, q0)
     if q_ref is None:
         q_ref = _invert(robot, path, times_s, q0)
@@ -170,6 +175,29 @@ def _timing(n_cycles: int, cycle_s: float, t_exc_s: float, orientation: str) -> 
             _TIMINGS.clear()
         cached = _TIMINGS[key] = (times_s, profile)
     return cached
+
+
+def _plan_compiled(robot: RobotModel, path: CartesianP2P, times_s: Vector, profile: Vector, q0: Vector,
+                   cycle_s: float, speed_fraction: float) -> JointMotionPlan | None:
+    """The plan in one compiled call (:func:`rpsdt_cosim.kernels.path.planned_joints`): sampling, the batch
+    inversion and every check; None where it does not vouch for it (the numpy path then plans it, and
+    raises what is wrong)."""
+    inputs = kinematics_batch.compiled_plan_inputs(robot, profile)
+    if inputs is None:
+        return None
+    start = kinematics_batch.chord_start(robot, q0)
+    if start is None:
+        return None
+    seed, J0_inv, sigma0 = start
+    q_start, q_arc_end, half_angle = path.arc
+    allowed = robot.v_max * speed_fraction
+    args = (profile, path.start.position_m, path.target.position_m, q_start, q_arc_end, half_angle,
+            path.target.quat_wxyz, seed, J0_inv, *inputs, robot.q_min, robot.q_max, q0, allowed * cycle_s, allowed,
+            cycle_s)
+    q_ref, v_ff, ok, moved = planned_joints(*args)
+    if not (ok and kinematics_batch.clear_of_singularities(robot, q_ref, seed, sigma0, moved)):
+        return None
+    return JointMotionPlan(times_s, q_ref, v_ff, cycle_s)
 
 
 def _invert_batch(robot: RobotModel, path: CartesianP2P, profile: Vector, q_start: Vector) -> Vector | None:

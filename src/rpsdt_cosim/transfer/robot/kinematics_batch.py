@@ -188,16 +188,10 @@ def ik_batch_columns(
     positions (3, m): the layout the iteration works in, so a planner that forms it directly skips a copy.
     The iteration keeps the joints as (n, m), which is the layout :func:`_fk_columns` wants."""
     opts = robot.ik_options
-    # np.clip, without its wrapper's overhead (the angles are checked finite)
-    seed = np.minimum(np.maximum(robot._check_q(q_seed, "q_seed"), robot.q_min), robot.q_max)
-    J0 = robot.jacobian(seed)  # also leaves the seed's TCP placement in data.oMf
-    sigma0 = robot._sigma_min(J0)
-    if sigma0 < opts.min_singular_value:
+    start = chord_start(robot, q_seed)
+    if start is None:
         return None
-    # LAPACK directly (numpy's wrapper costs more than the 6x6 solve): the same gesv numpy's inv calls.
-    _, _, J0_inv, info = _dgesv(J0, robot._eye)
-    if info != 0:
-        return None
+    seed, J0_inv, sigma0 = start
     # The targets' columns in the orders the residual pairs with the reached ones (_PAIRED), formed once.
     targets = (columns[:, _TARGET_PAIRED], positions)
     fit = _fit_rows(robot, np.asarray(profile, dtype=float)) if profile is not None else None
@@ -238,22 +232,52 @@ def ik_batch_columns(
     return _accepted(robot, q, seed, sigma0)
 
 
+def chord_start(robot: RobotModel, q_seed: ArrayLike) -> tuple[Vector, Vector, float] | None:
+    """The chord iteration's seed (clipped into the limits), ``J0^-1`` and the seed's smallest scaled singular
+    value; None if the seed is too near a singularity to start from. Leaves the seed's TCP placement in
+    the model's data (:meth:`RobotModel.jacobian`)."""
+    # np.clip, without its wrapper's overhead (the angles are checked finite)
+    seed = np.minimum(np.maximum(robot._check_q(q_seed, "q_seed"), robot.q_min), robot.q_max)
+    J0 = robot.jacobian(seed)
+    sigma0 = robot._sigma_min(J0)
+    if sigma0 < robot.ik_options.min_singular_value:
+        return None
+    # LAPACK directly (numpy's wrapper costs more than the 6x6 solve): the same gesv numpy's inv calls.
+    _, _, J0_inv, info = _dgesv(J0, robot._eye)
+    return (seed, J0_inv, sigma0) if info == 0 else None
+
+
+def compiled_plan_inputs(robot: RobotModel, profile: Vector) -> tuple[Any, ...] | None:
+    """What :func:`rpsdt_cosim.kernels.path.planned_joints` takes of the robot beyond the motion (None where
+    the kernels are off or the chain has no compiled form): fit rows and fit, axis signs, the chain's
+    arrays, the tolerances and the iteration count."""
+    if not kernels.enabled() or robot._chain_arrays is None:
+        return None
+    opts = robot.ik_options
+    fit = _fit_rows(robot, profile)
+    rows, fit_T = fit if fit is not None else (_NO_ROWS, np.zeros((0, profile.shape[0])))
+    return (rows, fit_T, robot._axis_signs, *robot._chain_arrays, opts.tol_position_m, opts.tol_rotation_rad,
+            opts.max_step_rad, _BATCH_IK_ITERATIONS)
+
+
 def _accepted(robot: RobotModel, q: Vector, seed: Vector, sigma0: float) -> Vector | None:
     """The verified joints ``q`` (n, m) as rows (m, n), if inside the limits and clear of singularities."""
     rows = np.ascontiguousarray(q.T)
     if (rows < robot.q_min).any() or (rows > robot.q_max).any():
         return None
-    return rows if _clear_of_singularities(robot, rows, seed, sigma0) else None
+    return rows if clear_of_singularities(robot, rows, seed, sigma0) else None
 
 
-def _clear_of_singularities(robot: RobotModel, q: Vector, seed: Vector, sigma0: float) -> bool:
+def clear_of_singularities(robot: RobotModel, q: Vector, seed: Vector, sigma0: float,
+                            moved_rad: float | None = None) -> bool:
     """Whether every row of ``q`` provably has a scaled smallest singular value >= the IK's threshold.
 
     ``sigma_min`` moves by at most ``_SIGMA_LIPSCHITZ`` per rad of the largest joint change: the seed's
     value vouches for a small motion; a larger one is vouched for by the values at a few of its rows.
     """
     threshold = robot.ik_options.min_singular_value
-    if sigma0 - _SIGMA_LIPSCHITZ * float(np.abs(q - seed).max()) >= threshold:
+    moved = float(np.abs(q - seed).max()) if moved_rad is None else moved_rad  # the largest joint change
+    if sigma0 - _SIGMA_LIPSCHITZ * moved >= threshold:
         return True
     rows = np.unique(np.linspace(0, q.shape[0] - 1, 9).round().astype(int))
     sigma = np.array([robot._sigma_min(robot.jacobian(q[r])) for r in rows])

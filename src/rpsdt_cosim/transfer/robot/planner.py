@@ -154,6 +154,11 @@ class CartesianP2P:
         slerped: Vector = w0 * self._q0 + w1 * self._q1
         return slerped
 
+    @property
+    def arc(self) -> tuple[Vector, Vector, float]:
+        """The SLERP's start and end quaternions (the end in the start's hemisphere) and half-angle (rad)."""
+        return self._q0, self._q1, self._half_angle
+
     # -- evaluation ----------------------------------------------------------------------------------------
 
     def pose_at(self, t_s: float) -> Pose:
