@@ -125,6 +125,14 @@ class Pose:
         object.__setattr__(self, "position_m", _vec3(position_m, "position_m"))
         object.__setattr__(self, "quat_wxyz", quat_normalize(quat_wxyz))
 
+    def __getstate__(self) -> dict[str, Any]:
+        # The pose only: caches (the rotation matrix, a repeated batch) are rebuilt on demand.
+        return {"position_m": self.position_m, "quat_wxyz": self.quat_wxyz}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        object.__setattr__(self, "position_m", state["position_m"])
+        object.__setattr__(self, "quat_wxyz", state["quat_wxyz"])
+
     @staticmethod
     def identity() -> Pose:
         return Pose()
@@ -249,8 +257,14 @@ class PoseBatch:
 
     @staticmethod
     def repeat(pose: Pose, m: int) -> PoseBatch:
-        """``m`` copies of ``pose`` (a body that does not move)."""
-        return PoseBatch(np.broadcast_to(pose.rotation, (m, 3, 3)), np.broadcast_to(pose.position_m, (m, 3)), True)
+        """``m`` copies of ``pose`` (a body that does not move): read-only views, kept on the pose for its
+        last ``m`` (a body at rest is repeated over every motion of the same length)."""
+        kept: tuple[int, PoseBatch] | None = pose.__dict__.get("_repeated")
+        if kept is not None and kept[0] == m:
+            return kept[1]
+        batch = PoseBatch(np.broadcast_to(pose.rotation, (m, 3, 3)), np.broadcast_to(pose.position_m, (m, 3)), True)
+        object.__setattr__(pose, "_repeated", (m, batch))
+        return batch
 
     def premultiplied(self, pose: Pose) -> PoseBatch:
         """``pose @ self[k]`` for every ``k`` (e.g. ``T_lab_base @ T_base_tcp``)."""

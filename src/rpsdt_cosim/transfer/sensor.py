@@ -190,8 +190,8 @@ class FtSensor:
         return Wrench.from_array(self._offset)
 
     def state(self) -> FtSensorState:
-        """The sensor's memory (the generator state is deep-copied)."""
-        return FtSensorState(copy.deepcopy(dict(self._rng.bit_generator.state)), tuple(map(float, self._offset)),
+        """The sensor's memory (the generator state is a copy: numpy builds a new dict of ints per call)."""
+        return FtSensorState(dict(self._rng.bit_generator.state), tuple(map(float, self._offset)),
                              self._samples, self._saturated_samples, self._last_saturated)
 
     def restore(self, state: FtSensorState | dict[str, Any]) -> None:

@@ -212,7 +212,9 @@ class RobotModel:
 
     def _check_q(self, q: ArrayLike, what: str) -> Vector:
         arr = np.asarray(q, dtype=float).reshape(-1)
-        if arr.shape != (self.n_joints,) or not np.all(np.isfinite(arr)):
+        # A sum is finite only if every angle is (a NaN or an infinity carries through), at a fraction of
+        # np.all(np.isfinite(...))'s cost; this runs several times a motion.
+        if arr.shape != (self.n_joints,) or not math.isfinite(arr.sum()):
             raise ValueError(f"{self.name}: {what} must be {self.n_joints} finite joint angles, got {arr}")
         return arr
 

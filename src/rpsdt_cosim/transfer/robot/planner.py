@@ -167,9 +167,20 @@ class CartesianP2P:
             return self.start
         if t_s >= self.t_exc_s:
             return self.target
-        tau = self._tau(t_s)
-        s, _ = self._s_and_rate(tau)
-        return Pose(self._positions(tau), self._slerp(s))
+        # _tau, _s_and_rate, _positions and _slerp on one float: the same IEEE operations (math.sin is the
+        # C library's, as numpy's float64 sin), without numpy's per-call cost on 0-d arrays.
+        tau = min(max(float(t_s) / self.t_exc_s, 0.0), 1.0)
+        sigma = tau * tau * (3.0 - 2.0 * tau)
+        s = tau if self.orientation_profile == "linear" else sigma
+        position = (1.0 - sigma) * self.start.position_m + sigma * self.target.position_m
+        omega = self._half_angle
+        if omega < _SMALL_HALF_ANGLE:
+            q = (1.0 - s) * self._q0 + s * self._q1
+            return Pose(position, q / np.linalg.norm(q))
+        sin_omega = math.sin(omega)
+        w0 = math.sin((1.0 - s) * omega) / sin_omega
+        w1 = math.sin(s * omega) / sin_omega
+        return Pose(position, w0 * self._q0 + w1 * self._q1)
 
     def velocity_at(self, t_s: float) -> Twist:
         """TCP velocity at ``t_s``: linear (m/s) at the TCP and angular (rad/s), in the planning frame.
