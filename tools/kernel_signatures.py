@@ -2,7 +2,8 @@
 """Write ``src/rpsdt_cosim/kernels/signatures.json``: the kernels each emulated specimen kind calls.
 
 For each specimen kind, a short run of its scenarios (to past the first contact) in a fresh process with
-an empty numba cache notes every kernel called from Python, its first call's CPU time (its compile, with
+an empty numba cache notes every kernel called from Python in the order of first calls, its first call's CPU time
+(its compile, with
 the kernels it calls that were not compiled before) and the argument types it was compiled for. The file
 is what ``rpsdt_cosim.kernels.warmup`` hands to its worker on a cold start. Rerun it after changing a
 kernel's arguments (``tests/kernels/test_warmup.py`` says when):
@@ -53,7 +54,7 @@ def main() -> int:
             for row in rows:
                 known = merged.setdefault(row["kernel"], row)
                 known["signatures"] = sorted(set(known["signatures"]) | set(row["signatures"]))  # type: ignore[call-overload]
-        out[kind] = sorted(merged.values(), key=lambda r: -float(r["compile_s"]))  # type: ignore[arg-type]
+        out[kind] = list(merged.values())  # first-call order (the worker's share depends on it)
         for row in out[kind]:
             print(f"{kind:13s} {row['kernel']:55s} {row['compile_s']:6.2f} s  {len(row['signatures'])} signature(s)")  # type: ignore[arg-type]
     target = ROOT / "src" / "rpsdt_cosim" / "kernels" / "signatures.json"

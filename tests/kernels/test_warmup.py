@@ -20,20 +20,25 @@ def _plan(key: str, seconds: float) -> warmup.KernelPlan:
     return warmup.KernelPlan(key, (), seconds)
 
 
-def test_worker_takes_the_longest_kernels_up_to_half() -> None:
-    kernels = [_plan("a", 10.0), _plan("b", 6.0), _plan("c", 3.0), _plan("d", 1.0)]  # total 20, half 10
-    assert [p.key for p in warmup.worker_share(kernels)] == ["a"]
-    kernels = [_plan("a", 5.0), _plan("b", 4.0), _plan("c", 3.0), _plan("d", 1.0)]  # total 13, half 6.5
-    assert [p.key for p in warmup.worker_share(kernels)] == ["a", "d"]
-    assert [p.key for p in warmup.worker_share([_plan("a", 30.0), _plan("b", 1.0)])] == ["a"]  # always one
+def test_the_worker_takes_the_share_that_ends_the_compile_soonest() -> None:
+    # In first-call order: the run compiles a and b (9 s) while the worker compiles c and d (13 s).
+    kernels = [_plan("a", 8.0), _plan("b", 1.0), _plan("c", 8.0), _plan("d", 5.0)]
+    assert [p.key for p in warmup.worker_share(kernels)] == ["c", "d"]
+    assert warmup.compile_wall_s(kernels, {"c", "d"}) == 13.0
+    assert warmup.compile_wall_s(kernels, set()) == 22.0  # all in the run's process
+    assert warmup.compile_wall_s(kernels, {"a"}) == 22.0  # the first-called one: the run waits at once
+    # The longest kernel called first stays in the run, which would wait for it anyway.
+    assert [p.key for p in warmup.worker_share([_plan("a", 30.0), _plan("b", 1.0)])] == ["b"]
+    # A tie goes to the larger share: the run simulates between first calls, the worker only compiles.
+    assert [p.key for p in warmup.worker_share([_plan("a", 2.0), _plan("b", 5.0), _plan("c", 1.0)])] == ["b", "c"]
 
 
-def test_every_listed_kind_has_its_longest_first() -> None:
+def test_every_listed_kind_has_signatures_and_costs() -> None:
     stored = warmup.plans()
     assert set(stored) == {"tennis_ball", "probe_drogue"}
     for kernels in stored.values():
-        costs = [p.compile_s for p in kernels]
-        assert costs == sorted(costs, reverse=True) and all(p.signatures for p in kernels)
+        assert len({p.key for p in kernels}) == len(kernels)
+        assert all(p.signatures and p.compile_s >= 0.0 for p in kernels)
 
 
 @pytest.mark.parametrize(("scenario", "kind", "stop_s"), [("droptest", "tennis_ball", 0.2),
@@ -49,6 +54,8 @@ def test_a_run_compiles_only_listed_signatures(tmp_path: Path, scenario: str, ki
     for key, row in rows.items():
         assert key in stored, f"{key} is called but not in signatures.json; run tools/kernel_signatures.py"
         assert set(row["signatures"]) <= stored[key], f"{key}: new argument types; run tools/kernel_signatures.py"
+    order = [p.key for p in warmup.plans()[kind]]
+    assert [key for key in order if key in rows] == list(rows), "first calls in another order: rerun the tool"
 
 
 def test_worker_fills_the_cache_and_marks_it(tmp_path: Path) -> None:

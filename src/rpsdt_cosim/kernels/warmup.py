@@ -5,11 +5,12 @@ cache the AAR spends ~30 s of its first run compiling (``benchmarks/kernel_compi
 emulated specimen needs, and the argument types they are called with, are known ahead: ``signatures.json``
 beside this module lists them per specimen kind with each one's measured compile time (written by
 ``tools/kernel_signatures.py``; ``tests/kernels/test_warmup.py`` fails when a run compiles one it does not
-list). :func:`start` hands about half of that compile time, the longest kernels first, to a worker process
-that compiles them into the shared cache (``numba.Dispatcher.compile`` with the listed signature, which saves
-to the cache as a first call does); this process goes on with its run and compiles the rest lazily, as
-always. Should it call a kernel the worker holds before the worker is done, it waits for the worker, then
-loads that kernel from the cache. A worker that fails changes nothing: the kernel is compiled lazily here.
+list), in the order a run first calls them. :func:`start` hands a share of them (:func:`worker_share`) to a
+worker process that compiles them into the shared cache (``numba.Dispatcher.compile`` with the listed
+signature, which saves to the cache as a first call does); this process goes on with its run and compiles the
+rest lazily, as always. Should it call a kernel the worker holds before the worker is done, it waits for the
+worker, then loads that kernel from the cache. A worker that fails changes nothing: the kernel is compiled
+lazily here.
 
 The worker holds a lock file for as long as it compiles, so a second run started meanwhile waits on the same
 worker instead of starting another; a marker file says the specimen's kernels are in the cache and no worker
@@ -72,27 +73,45 @@ def recorded_calls() -> Iterator[dict[str, Any]]:
 
 
 def plans(path: Path = SIGNATURES) -> dict[str, list[KernelPlan]]:
-    """The stored kernels per specimen kind, longest compile first."""
+    """The stored kernels per specimen kind, in the order a run first calls them."""
     try:
         stored = json.loads(path.read_text())
     except (OSError, ValueError):
         return {}
-    return {kind: sorted((KernelPlan(k["kernel"], tuple(k["signatures"]), float(k["compile_s"])) for k in rows),
-                         key=lambda p: -p.compile_s)
+    return {kind: [KernelPlan(k["kernel"], tuple(k["signatures"]), float(k["compile_s"])) for k in rows]
             for kind, rows in stored.items()}
 
 
+def compile_wall_s(kernels: list[KernelPlan], share: set[str]) -> float:
+    """The compile's wall time when the worker takes ``share`` of ``kernels`` (in first-call order): this
+    process compiles its kernels as it first calls them, and at the first of the worker's it waits for
+    the whole worker (started at the same time), then goes on with its own."""
+    before = after = worker = 0.0
+    reached = False
+    for p in kernels:
+        if p.key in share:
+            worker += p.compile_s
+            reached = True
+        elif reached:
+            after += p.compile_s
+        else:
+            before += p.compile_s
+    return max(before, worker) + after
+
+
 def worker_share(kernels: list[KernelPlan]) -> list[KernelPlan]:
-    """The kernels the worker compiles: the longest first while its share stays within half of the total
-    (this process compiles the rest meanwhile), and always the longest one."""
-    total = sum(p.compile_s for p in kernels)
-    share: list[KernelPlan] = []
-    load = 0.0
-    for plan in kernels:
-        if not share or load + plan.compile_s <= total / 2:
-            share.append(plan)
-            load += plan.compile_s
-    return share
+    """The kernels the worker compiles: the set with the shortest :func:`compile_wall_s` (every set of the
+    few kernels a specimen calls is tried; ties to the larger share, as the run also simulates between its
+    first calls). The worker gets kernels the run calls late, this process those it calls early, so neither
+    waits long on the other: a share by compile time alone would hand the worker the first-called plan
+    kernel and leave this process idle."""
+    best: tuple[float, int, list[KernelPlan]] = (compile_wall_s(kernels, set()), 0, [])
+    for mask in range(1, 1 << len(kernels)):
+        share = [p for i, p in enumerate(kernels) if mask >> i & 1]
+        candidate = (compile_wall_s(kernels, {p.key for p in share}), -len(share), share)
+        if candidate[:2] < best[:2]:
+            best = candidate
+    return best[2]
 
 
 def _paths(kind: str) -> tuple[Path, Path]:
