@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from rpsdt_cosim.kernels._jit import njit
+from rpsdt_cosim.kernels.deflected_probe import _external
 from rpsdt_cosim.kernels.sensor import digitised_stream
 
 
@@ -103,29 +104,13 @@ def sensor_and_loads(wrench_b: np.ndarray, sensor_rt: np.ndarray, imp_sensor: bo
     n_robots, n_joints = jacobian.shape[0], jacobian.shape[2]
     tau = np.empty((m, n_robots * n_joints))
     ext = np.empty(6)
-    w = np.empty(6)
-    f = np.empty(3)
     over_row, over_col = -1, -1
     R_rel, t_rel = rel_rt[:3], rel_rt[3]
     for i in range(m):  # LabImperfections.joint_torques, JointLoadLog.stop_row
         for r in range(n_robots):
+            _external(wrench_b[i], carries_a[r], R_rel, t_rel, R_tcp[r], ext)  # the load on r's specimen
             for c in range(6):
-                w[c] = wrench_b[i, c]
-            if carries_a[r]:  # the reaction on A, about A's origin
-                for a in range(3):
-                    f[a] = _rotated(wrench_b[i], R_rel, a, 0)
-                for a in range(3):
-                    w[3 + a] = _rotated(wrench_b[i], R_rel, a, 3)
-                w[3] += t_rel[1] * f[2] - t_rel[2] * f[1]
-                w[4] += t_rel[2] * f[0] - t_rel[0] * f[2]
-                w[5] += t_rel[0] * f[1] - t_rel[1] * f[0]
-                for a in range(3):
-                    w[a], w[3 + a] = -f[a], -w[3 + a]
-            R = R_tcp[r]
-            for a in range(3):
-                ext[a] = _rotated(w, R, a, 0) + weight[r, a]
-            for a in range(3):
-                ext[3 + a] = _rotated(w, R, a, 3) + weight[r, 3 + a]
+                ext[c] += weight[r, c]
             J = jacobian[r]
             for j in range(n_joints):
                 acc = ext[0] * J[0, j]
