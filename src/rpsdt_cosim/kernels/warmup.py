@@ -100,18 +100,15 @@ def compile_wall_s(kernels: list[KernelPlan], share: set[str]) -> float:
 
 
 def worker_share(kernels: list[KernelPlan]) -> list[KernelPlan]:
-    """The kernels the worker compiles: the set with the shortest :func:`compile_wall_s` (every set of the
-    few kernels a specimen calls is tried; ties to the larger share, as the run also simulates between its
-    first calls). The worker gets kernels the run calls late, this process those it calls early, so neither
-    waits long on the other: a share by compile time alone would hand the worker the first-called plan
-    kernel and leave this process idle."""
-    best: tuple[float, int, list[KernelPlan]] = (compile_wall_s(kernels, set()), 0, [])
-    for mask in range(1, 1 << len(kernels)):
-        share = [p for i, p in enumerate(kernels) if mask >> i & 1]
-        candidate = (compile_wall_s(kernels, {p.key for p in share}), -len(share), share)
-        if candidate[:2] < best[:2]:
-            best = candidate
-    return best[2]
+    """The kernels the worker compiles: those after a split of the first-call order, this process compiling
+    those before it, at the split with the shortest :func:`compile_wall_s` (the earliest on a tie: the
+    larger share, as the run also simulates between its first calls). The worker takes the whole rest, as
+    any part of it left to this process is compiled only after the wait. A share by compile time alone
+    would hand the worker the first-called plan kernel and leave this process idle."""
+    def wall(split: int) -> float:
+        return compile_wall_s(kernels, {p.key for p in kernels[split:]})
+
+    return kernels[min(range(len(kernels) + 1), key=wall):]
 
 
 def _paths(kind: str) -> tuple[Path, Path]:
